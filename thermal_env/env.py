@@ -1,0 +1,264 @@
+"""The Gymnasium environment ``ThermalFOPDT-v0``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import kernel
+from .evaluate import METRIC_NAMES, metric_names
+from .fuzzy import fuzzy_table
+from .gains import DEFAULT_GAINS, as_gain_array
+from .spec import (
+    GAMMA,
+    HORIZON_S,
+    N_SAMPLES,
+    SAMPLE_TIME_S,
+    SETPOINT_C,
+    U_MAX,
+    U_MIN,
+    VERSION,
+    PlantParams,
+    check_mode,
+    mode_profile,
+)
+
+__all__ = ["ThermalFOPDTEnv", "REWARD_SCALE", "ACTION_TYPES", "OBSERVATION_NAMES"]
+
+#: The episode return times REWARD_SCALE equals minus the episode's cost J.
+REWARD_SCALE = 1e4
+ACTION_TYPES: tuple[str, ...] = ("gains", "heater")
+OBSERVATION_NAMES: tuple[str, ...] = ("e_c", "ec_c_per_s", "integral_c_s", "u_prev", "time_fraction")
+_RANDOMIZE_KEYS = ("gain", "time_constant_s", "dead_time_s")
+
+
+class ThermalFOPDTEnv(gym.Env):
+    r"""Temperature control of a first-order-plus-dead-time thermal process.
+
+    ## Description
+
+    A heater drives the temperature rise *y* (degC above ambient) of a process
+    :math:`G(s) = K e^{-\tau s} / (T s + 1)` (K = 1.5 degC per heater unit, T = 120 s,
+    tau = 30 s) towards the set-point r = 100 degC, from y = 0 at t = 0, over a horizon
+    of 1000 s sampled every Ts = 0.1 s. This is the benchmark of Jin, "Optimized Fuzzy
+    PID Temperature Control ... Improved Particle Swarm Optimization" (CAIC 2026), as
+    defined exactly in ``docs/benchmark.md``. The ``mode`` picks the plant: ``nominal``,
+    ``disturbance`` (20 % load loss at 400 s), ``composite`` (K -10 %, T +25 %) or
+    ``drift`` (K and T age linearly over the episode). The agent is never told the mode.
+
+    With ``action_type="gains"`` the agent replaces the fuzzy engine of a self-tuning
+    fuzzy PID: each step it sends the corrections :math:`(\varphi_p, \varphi_i, \varphi_d)`
+    and the controller applies :math:`K_p = \max(0, K_{p0} + K_{up}\varphi_p)` (and
+    likewise Ki, Kd) with conditional-integration anti-windup. With
+    ``action_type="heater"`` the agent drives the heater directly.
+
+    ## Action Space
+
+    ``gains``: ``Box(-1, 1, (3,), float32)``, the corrections (phi_p, phi_i, phi_d).
+    ``heater``: ``Box(-1, 1, (1,), float32)``, mapped linearly to u in [0, 200].
+    Out-of-range actions are clipped to the box; NaN actions raise ``ValueError``. An
+    action is held for one control interval (``control_interval_s``); in ``gains``
+    mode the PID law itself still runs at every 0.1 s sample with the held corrections.
+
+    ## Observation Space
+
+    ``Box(float32, (5,))``, measured at the start of the step's first sample k:
+
+    | index | name | unit | bounds |
+    |---|---|---|---|
+    | 0 | e = r - y_measured | degC | (-inf, inf) |
+    | 1 | ec = (e_k - e_{k-1}) / Ts (0 at k = 0) | degC / s | (-inf, inf) |
+    | 2 | integral of e held by the controller, I_{k-1} | degC s | (-inf, inf) |
+    | 3 | previous heater command u_{k-1} | heater units | [0, 200] |
+    | 4 | t_k / horizon | 1 | [0, 1] |
+
+    ``FuzzyPIDPolicy`` computes the fuzzy engine's action from entries 0 and 1 alone.
+
+    ## Rewards
+
+    Minus the increase of the cost :math:`J = \sum t_k |e_k| T_s + 10^{-3} \sum u_k^2 T_s`
+    over the step's samples, divided by ``REWARD_SCALE`` = 1e4, so that
+    ``REWARD_SCALE * episode_return == -evaluate(...)["cost"]`` for the same controller.
+
+    ## Starting State
+
+    y = 0, an empty dead-time line (v[j] = 0 for j < 0), I = 0, u_prev = 0. The plant is
+    deterministic; with ``noise_std_c > 0`` the measurement noise, and with
+    ``randomize`` the plant parameters, are drawn from ``self.np_random`` at reset.
+
+    ## Episode End
+
+    The episode is truncated (``truncated=True``) when the horizon of 1000 s
+    (10 000 samples) is reached; it never terminates. The final step's ``info``
+    holds ``info["metrics"]``: the metrics of ``thermal_env.evaluate`` computed on
+    the true (noise-free) 0.1 s samples.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    import thermal_env
+    env = gym.make("ThermalFOPDT-v0", mode="composite")
+    ```
+
+    * ``mode`` ("nominal"): "nominal", "disturbance", "composite" or "drift".
+    * ``action_type`` ("gains"): "gains" or "heater".
+    * ``gains`` (``DEFAULT_GAINS``): the base gains and output scalings used with
+      ``action_type="gains"`` (Ke and Kec are not used: the agent is the fuzzy engine).
+    * ``control_interval_s`` (0.1): seconds per step, a multiple of 0.1 s; the last
+      step is shorter if it does not divide the horizon.
+    * ``noise_std_c`` (0.0): standard deviation of the measurement noise, degC.
+    * ``randomize`` (None): ranges ``{"gain": (lo, hi), "time_constant_s": (lo, hi),
+      "dead_time_s": (lo, hi)}`` (any subset) drawn uniformly at each reset; only in the
+      modes with a constant plant. Dead times are rounded to whole samples.
+    * ``render_mode`` (None): "rgb_array" returns the response so far (y, r, u) as an
+      RGB uint8 image.
+
+    ## Version History
+
+    * v0: the initial version, SPEC of thermal-fopdt-bench 0.1.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        mode: str = "nominal",
+        action_type: str = "gains",
+        gains=None,
+        control_interval_s: float = SAMPLE_TIME_S,
+        noise_std_c: float = 0.0,
+        randomize: dict[str, tuple[float, float]] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        self.mode = check_mode(mode)
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"action_type must be one of {ACTION_TYPES}, got {action_type!r}")
+        self.action_type = action_type
+        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
+        self.steps_per_action = _samples_per_interval(control_interval_s)
+        self.control_interval_s = self.steps_per_action * SAMPLE_TIME_S
+        if not np.isfinite(noise_std_c) or noise_std_c < 0.0:
+            raise ValueError(f"noise_std_c must be a finite number >= 0 (degC), got {noise_std_c!r}")
+        self.noise_std_c = float(noise_std_c)
+        self.randomize = _check_randomize(randomize, mode)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+
+        n_act = 3 if action_type == "gains" else 1
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        inf = np.inf
+        self.observation_space = spaces.Box(
+            low=np.array([-inf, -inf, -inf, U_MIN, 0.0], dtype=np.float32),
+            high=np.array([inf, inf, inf, U_MAX, 1.0], dtype=np.float32),
+            dtype=np.float32,
+        )
+        self._source = kernel.SOURCE_PHI if action_type == "gains" else kernel.SOURCE_HEATER
+        self._table = fuzzy_table()
+        self._state = np.empty(kernel.STATE_SIZE)
+        self._external = np.zeros(3)
+        self._profile = mode_profile(mode)
+        self._ring = np.empty(self._profile.delay_samples)
+        self._noise = np.empty(0)
+        self._record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES)) if render_mode else np.empty((0, 0))
+        self._metrics_out = np.empty(len(METRIC_NAMES))
+        self._needs_reset = True
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if self.randomize:
+            self._profile = mode_profile(self.mode, self._draw_plant())
+            self._ring = np.empty(self._profile.delay_samples)
+        if self.noise_std_c > 0.0:
+            self._noise = self.np_random.normal(0.0, self.noise_std_c, N_SAMPLES)
+        kernel.init_state(self._state, self._ring, self._noise)
+        self._needs_reset = False
+        return self._observation(), {}
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step(), and after an episode has ended")
+        act = np.asarray(action, dtype=np.float64).reshape(-1)
+        if act.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
+        if not np.all(np.isfinite(act)):
+            raise ValueError(f"action must be finite numbers in [-1, 1], got {action!r}")
+        act = np.clip(act, -1.0, 1.0)
+        if self._source == kernel.SOURCE_HEATER:
+            self._external[0] = U_MIN + (act[0] + 1.0) * 0.5 * (U_MAX - U_MIN)
+        else:
+            self._external[:] = act
+        cost_before = self._cost()
+        p = self._profile
+        kernel.advance(
+            self._state, self._ring, self.steps_per_action, self.gains, self._table, p.a, p.b, p.w,
+            self._noise, p.segment_split, self._source, self._external, self._record,
+        )
+        reward = -(self._cost() - cost_before) / REWARD_SCALE
+        truncated = int(self._state[kernel.S_K]) >= N_SAMPLES
+        info: dict[str, Any] = {}
+        if truncated:
+            kernel.finalise(self._state, p.segment_split, self._metrics_out)
+            names = metric_names(self.mode)
+            info["metrics"] = {name: float(self._metrics_out[METRIC_NAMES.index(name)]) for name in names}
+            self._needs_reset = True
+        return self._observation(), float(reward), False, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from ._render import response_image
+
+        k = int(self._state[kernel.S_K])
+        return response_image(self._record[0, :k], self._record[1, :k], title=f"{VERSION} ({self.mode})")
+
+    def _cost(self) -> float:
+        return self._state[kernel.S_ITAE] + GAMMA * self._state[kernel.S_ISU]
+
+    def _observation(self) -> np.ndarray:
+        s = self._state
+        return np.array(
+            [s[kernel.S_E], s[kernel.S_EC], s[kernel.S_INTEGRAL], s[kernel.S_U_PREV], s[kernel.S_K] * SAMPLE_TIME_S / HORIZON_S],
+            dtype=np.float32,
+        )
+
+    def _draw_plant(self) -> PlantParams:
+        base = mode_profile(self.mode)
+        nominal = {
+            "gain": base.b[0] / (1.0 - base.a[0]),
+            "time_constant_s": -SAMPLE_TIME_S / np.log(base.a[0]),
+            "dead_time_s": base.delay_samples * SAMPLE_TIME_S,
+        }
+        drawn = {key: self.np_random.uniform(*self.randomize[key]) if key in self.randomize else nominal[key] for key in nominal}
+        return PlantParams(gain=drawn["gain"], time_constant_s=drawn["time_constant_s"], dead_time_s=drawn["dead_time_s"])
+
+
+def _samples_per_interval(control_interval_s: float) -> int:
+    steps = round(control_interval_s / SAMPLE_TIME_S) if np.isfinite(control_interval_s) else 0
+    if steps < 1 or steps > N_SAMPLES or abs(steps * SAMPLE_TIME_S - control_interval_s) > 1e-9:
+        raise ValueError(
+            f"control_interval_s must be a multiple of {SAMPLE_TIME_S} s between {SAMPLE_TIME_S} and {HORIZON_S}, "
+            f"got {control_interval_s!r}"
+        )
+    return int(steps)
+
+
+def _check_randomize(randomize, mode: str) -> dict[str, tuple[float, float]]:
+    if not randomize:
+        return {}
+    if mode == "drift":
+        raise ValueError("randomize is not available in the 'drift' mode, which defines its own plant")
+    checked = {}
+    minimum = {"gain": 0.0, "time_constant_s": 0.0, "dead_time_s": -SAMPLE_TIME_S / 2}
+    for key, bounds in randomize.items():
+        if key not in _RANDOMIZE_KEYS:
+            raise ValueError(f"randomize keys must be among {_RANDOMIZE_KEYS}, got {key!r}")
+        lo, hi = (float(v) for v in bounds)
+        if not (np.isfinite(lo) and np.isfinite(hi) and minimum[key] < lo <= hi):
+            raise ValueError(f"randomize[{key!r}] must be a finite range (lo, hi) with {minimum[key]} < lo <= hi, got {bounds!r}")
+        checked[key] = (lo, hi)
+    return checked

@@ -1,0 +1,123 @@
+"""The fuzzy-PID gain set: eight numbers, their search box and their validation."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import astuple, dataclass, fields
+
+import numpy as np
+
+__all__ = ["GAIN_NAMES", "GAIN_MAX", "GainSet", "DEFAULT_GAINS", "as_gain_array"]
+
+#: Order of the decision vector (SPEC section 7).
+GAIN_NAMES: tuple[str, ...] = ("kp0", "ki0", "kd0", "ke", "kec", "kup", "kui", "kud")
+
+#: Largest accepted value of any gain. Far beyond any useful controller; it keeps every
+#: term of the control law finite in float64, so the cost is finite for every accepted set.
+GAIN_MAX = 1e6
+
+_LOWER = np.zeros(8)
+_UPPER = np.array([5.0, 0.1, 50.0, 0.3, 10.0, 5.0, 0.1, 50.0])
+
+
+@dataclass(frozen=True)
+class GainSet:
+    """A self-tuning fuzzy-PID gain set (SPEC section 4).
+
+    Attributes
+    ----------
+    kp0, ki0, kd0 : float
+        Base gains: proportional (1 / degC), integral (1 / (degC s)), derivative (s / degC),
+        all in heater units.
+    ke, kec : float
+        Input scalings: ``e_n = ke * e`` (1 / degC), ``ec_n = kec * ec`` (s / degC).
+    kup, kui, kud : float
+        Output scalings: ``Kp = max(0, kp0 + kup * phi_p)`` and likewise for Ki and Kd.
+
+    A plain PID has ``kup = kui = kud = 0``.
+    """
+
+    kp0: float
+    ki0: float
+    kd0: float
+    ke: float = 0.0
+    kec: float = 0.0
+    kup: float = 0.0
+    kui: float = 0.0
+    kud: float = 0.0
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"{field.name} must be a real number, got {value!r}") from None
+            _check_gain(field.name, value)
+            object.__setattr__(self, field.name, value)
+
+    def to_array(self) -> np.ndarray:
+        """The gains as a float64 array in the order ``GAIN_NAMES``."""
+        return np.array(astuple(self), dtype=float)
+
+    @classmethod
+    def from_array(cls, values) -> GainSet:
+        """Build a gain set from 8 numbers in the order ``GAIN_NAMES``."""
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (8,):
+            raise ValueError(f"gains must have shape (8,) in the order {GAIN_NAMES}, got shape {arr.shape}")
+        return cls(*arr.tolist())
+
+    def as_dict(self) -> dict[str, float]:
+        """The gains as a plain dict, keyed by ``GAIN_NAMES``."""
+        return dict(zip(GAIN_NAMES, astuple(self)))
+
+    @staticmethod
+    def bounds() -> tuple[np.ndarray, np.ndarray]:
+        """The optimisers' search box (SPEC section 7), as ``(lower, upper)`` length-8 arrays.
+
+        Kp0 in [0, 5], Ki0 in [0, 0.1], Kd0 in [0, 50], Ke in [0, 0.3], Kec in [0, 10],
+        Kup in [0, 5], Kui in [0, 0.1], Kud in [0, 50]: SPEC's starting box, kept as is.
+        """
+        return _LOWER.copy(), _UPPER.copy()
+
+
+def _check_gain(name: str, value: float) -> None:
+    if not np.isfinite(value) or value < 0.0 or value > GAIN_MAX:
+        raise ValueError(f"{name} must be a finite number in [0, {GAIN_MAX:g}], got {value!r}")
+
+
+def as_gain_array(gains, *, batch: bool = False) -> np.ndarray:
+    """Validate ``gains`` and return them as float64, shape (8,) or, with ``batch``, (n, 8).
+
+    Accepts a :class:`GainSet`, a mapping with the keys ``GAIN_NAMES``, or an array.
+    """
+    if isinstance(gains, GainSet):
+        arr = gains.to_array()
+    elif isinstance(gains, Mapping):
+        unknown = set(gains) - set(GAIN_NAMES)
+        if unknown:
+            raise ValueError(f"gains has unknown keys {sorted(unknown)}; valid keys are {GAIN_NAMES}")
+        arr = GainSet(**gains).to_array()
+    else:
+        try:
+            arr = np.asarray(gains, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"gains must be a GainSet, a mapping or an array of numbers, got {gains!r}") from None
+    if batch:
+        arr = np.atleast_2d(arr)
+        if arr.ndim != 2 or arr.shape[1] != 8:
+            raise ValueError(f"gains must have shape (n, 8) in the order {GAIN_NAMES}, got shape {arr.shape}")
+    elif arr.shape != (8,):
+        raise ValueError(f"gains must have shape (8,) in the order {GAIN_NAMES}, got shape {arr.shape}")
+    bad = ~np.isfinite(arr) | (arr < 0.0) | (arr > GAIN_MAX)
+    if bad.any():
+        index = np.argwhere(bad)[0]
+        name = GAIN_NAMES[index[-1]]
+        where = f" (row {index[0]})" if batch else ""
+        _check_gain(name + where, float(arr[tuple(index)]))
+    return np.ascontiguousarray(arr)
+
+
+#: The documented default gain set (see docs/benchmark.md, "Default gain set").
+DEFAULT_GAINS = GainSet(kp0=1.0, ki0=0.01, kd0=10.0, ke=0.03, kec=3.0, kup=0.5, kui=0.005, kud=5.0)
