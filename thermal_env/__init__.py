@@ -4,8 +4,8 @@ import gymnasium as _gym
 
 from .env import REWARD_SCALE, ThermalFOPDTEnv
 from .evaluate import METRIC_NAMES, Trajectory, evaluate, evaluate_batch, metric_names, simulate
-from .fuzzy import fuzzy_infer
 from .floors import physical_floor
+from .fuzzy import fuzzy_infer
 from .gains import DEFAULT_GAINS, GAIN_NAMES, GainSet
 from .policy import FuzzyPIDPolicy
 from .spec import MODES, N_SAMPLES, VERSION

@@ -17,7 +17,6 @@ from .spec import (
     HORIZON_S,
     N_SAMPLES,
     SAMPLE_TIME_S,
-    SETPOINT_C,
     U_MAX,
     U_MIN,
     VERSION,
@@ -33,6 +32,10 @@ REWARD_SCALE = 1e4
 ACTION_TYPES: tuple[str, ...] = ("gains", "heater")
 OBSERVATION_NAMES: tuple[str, ...] = ("e_c", "ec_c_per_s", "integral_c_s", "u_prev", "time_fraction")
 _RANDOMIZE_KEYS = ("gain", "time_constant_s", "dead_time_s")
+#: Bounds of the observation entries: far outside anything the process can reach
+#: (|y| <= K * u_max = 300 degC), so that clipping to them never acts in practice.
+OBSERVATION_BOUND = np.array([1e4, 1e6, 1e8, U_MAX, 1.0], dtype=np.float32)
+_OBSERVATION_LOW = np.array([-1e4, -1e6, -1e8, U_MIN, 0.0], dtype=np.float32)
 
 
 class ThermalFOPDTEnv(gym.Env):
@@ -69,12 +72,14 @@ class ThermalFOPDTEnv(gym.Env):
 
     | index | name | unit | bounds |
     |---|---|---|---|
-    | 0 | e = r - y_measured | degC | (-inf, inf) |
-    | 1 | ec = (e_k - e_{k-1}) / Ts (0 at k = 0) | degC / s | (-inf, inf) |
-    | 2 | integral of e held by the controller, I_{k-1} | degC s | (-inf, inf) |
+    | 0 | e = r - y_measured | degC | [-1e4, 1e4] |
+    | 1 | ec = (e_k - e_{k-1}) / Ts (0 at k = 0) | degC / s | [-1e6, 1e6] |
+    | 2 | integral of e held by the controller, I_{k-1} | degC s | [-1e8, 1e8] |
     | 3 | previous heater command u_{k-1} | heater units | [0, 200] |
     | 4 | t_k / horizon | 1 | [0, 1] |
 
+    The bounds lie far beyond what the process can reach; observations are clipped to
+    them. In ``heater`` mode entry 2 is the plain running integral of e.
     ``FuzzyPIDPolicy`` computes the fuzzy engine's action from entries 0 and 1 alone.
 
     ## Rewards
@@ -151,12 +156,7 @@ class ThermalFOPDTEnv(gym.Env):
 
         n_act = 3 if action_type == "gains" else 1
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        inf = np.inf
-        self.observation_space = spaces.Box(
-            low=np.array([-inf, -inf, -inf, U_MIN, 0.0], dtype=np.float32),
-            high=np.array([inf, inf, inf, U_MAX, 1.0], dtype=np.float32),
-            dtype=np.float32,
-        )
+        self.observation_space = spaces.Box(low=_OBSERVATION_LOW, high=OBSERVATION_BOUND, dtype=np.float32)
         self._source = kernel.SOURCE_PHI if action_type == "gains" else kernel.SOURCE_HEATER
         self._table = fuzzy_table()
         self._state = np.empty(kernel.STATE_SIZE)
@@ -221,10 +221,11 @@ class ThermalFOPDTEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         s = self._state
-        return np.array(
+        obs = np.array(
             [s[kernel.S_E], s[kernel.S_EC], s[kernel.S_INTEGRAL], s[kernel.S_U_PREV], s[kernel.S_K] * SAMPLE_TIME_S / HORIZON_S],
             dtype=np.float32,
         )
+        return np.clip(obs, _OBSERVATION_LOW, OBSERVATION_BOUND)
 
     def _draw_plant(self) -> PlantParams:
         base = mode_profile(self.mode)

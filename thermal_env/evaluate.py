@@ -108,5 +108,5 @@ def simulate(gains, mode: str = "nominal") -> Trajectory:
     out = np.empty(len(METRIC_NAMES))
     kernel.finalise(state, profile.segment_split, out)
     metrics = {name: float(out[METRIC_NAMES.index(name)]) for name in metric_names(mode)}
-    rows = dict(zip(kernel.TRAJ_NAMES, record))
+    rows = dict(zip(kernel.TRAJ_NAMES, record, strict=True))
     return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **rows)

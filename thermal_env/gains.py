@@ -70,7 +70,7 @@ class GainSet:
 
     def as_dict(self) -> dict[str, float]:
         """The gains as a plain dict, keyed by ``GAIN_NAMES``."""
-        return dict(zip(GAIN_NAMES, astuple(self)))
+        return dict(zip(GAIN_NAMES, astuple(self), strict=True))
 
     @staticmethod
     def bounds() -> tuple[np.ndarray, np.ndarray]:

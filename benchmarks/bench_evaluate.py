@@ -1,0 +1,85 @@
+"""Speed of the evaluator and the env (issue: thermal_env). Prints numbers; asserts nothing.
+
+Run: ``python benchmarks/bench_evaluate.py``. Everything runs on one core (numba
+compiles serial code; the plain-Python loop is the kernel's own source, interpreted).
+"""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import thermal_env
+from thermal_env import GainSet, evaluate_batch, kernel
+from thermal_env.evaluate import _profile
+from thermal_env.fuzzy import fuzzy_table, lookup
+
+
+def best_of(fn, repeats: int = 5) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def plain_python_episode(gains: np.ndarray, mode: str = "nominal") -> float:
+    """One episode through the kernel's Python source (``py_func``), numba bypassed."""
+    profile = _profile(mode)
+    state = np.empty(kernel.STATE_SIZE)
+    ring = np.empty(profile.delay_samples)
+    kernel.init_state.py_func(state, ring, np.empty(0))
+    original = kernel.lookup
+    kernel.lookup = lookup.py_func
+    try:
+        kernel.advance.py_func(state, ring, thermal_env.spec.N_SAMPLES, gains, fuzzy_table(), profile.a, profile.b,
+                               profile.w, np.empty(0), profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0),
+                               np.empty((0, 0)))
+    finally:
+        kernel.lookup = original
+    out = np.empty(len(kernel.METRIC_NAMES))
+    kernel.finalise.py_func(state, profile.segment_split, out)
+    return out[0]
+
+
+def main() -> None:
+    lower, upper = GainSet.bounds()
+    batch = np.random.default_rng(0).uniform(lower, upper, (200, 8))
+    evaluate_batch(batch[:2])  # compile
+    seconds = best_of(lambda: evaluate_batch(batch))
+    eps = batch.shape[0] / seconds
+    print(f"evaluate_batch: {eps:,.0f} episodes/s  ({seconds / batch.shape[0] / 1e4 * 1e9:.1f} ns per closed-loop sample, "
+          f"batch of 200, nominal, one core)")
+
+    ref = evaluate_batch(batch[:1])["cost"][0]
+    start = time.perf_counter()
+    py_cost = plain_python_episode(batch[0])
+    py_seconds = time.perf_counter() - start
+    assert abs(py_cost - ref) <= 1e-9 * abs(ref), (py_cost, ref)
+    print(f"plain Python:   {1 / py_seconds:,.2f} episodes/s  (same kernel source, interpreted; same cost to 1e-9)")
+    print(f"ratio:          {eps * py_seconds:,.0f}x")
+
+    budget = np.random.default_rng(1).uniform(lower, upper, (600, 8))
+    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 3):.3f} s")
+
+    def steps(env, action, n=20_000):
+        env.reset(seed=0)
+        start = time.perf_counter()
+        done = 0
+        while done < n:
+            _, _, term, trunc, _ = env.step(action)
+            done += 1
+            if term or trunc:
+                env.reset()
+        return n / (time.perf_counter() - start)
+
+    ours = steps(gym.make("ThermalFOPDT-v0"), np.zeros(3, dtype=np.float32))
+    cart = steps(gym.make("CartPole-v1"), 0)
+    print(f"env.step():     {ours:,.0f} steps/s  (gym.make, wrappers included)   CartPole-v1: {cart:,.0f} steps/s")
+
+
+if __name__ == "__main__":
+    main()

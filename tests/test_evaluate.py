@@ -1,0 +1,94 @@
+"""evaluate, evaluate_batch and simulate: agreement, properties and bad input."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from thermal_env import DEFAULT_GAINS, GAIN_NAMES, MODES, GainSet, evaluate, evaluate_batch, simulate
+from thermal_env.gains import GAIN_MAX
+
+LOWER, UPPER = GainSet.bounds()
+
+
+def gain_sets_in_box():
+    return st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in zip(LOWER, UPPER, strict=True)]).map(np.array)
+
+
+@settings(max_examples=40, deadline=None)
+@given(gains=gain_sets_in_box(), mode=st.sampled_from(MODES))
+def test_evaluate_and_batch_agree(gains, mode):
+    single = evaluate(gains, mode)
+    batch = evaluate_batch(np.stack([DEFAULT_GAINS.to_array(), gains]), mode)
+    for name, value in single.items():
+        assert batch[name][1] == value or (np.isnan(value) and np.isnan(batch[name][1]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(gains=arrays(np.float64, 8, elements=st.floats(0.0, GAIN_MAX)))
+def test_cost_is_finite_for_every_accepted_gain_set(gains):
+    for mode in MODES:
+        assert np.isfinite(evaluate(gains, mode)["cost"])
+
+
+def test_simulate_agrees_with_evaluate():
+    for mode in MODES:
+        assert simulate(DEFAULT_GAINS, mode).metrics == evaluate(DEFAULT_GAINS, mode)
+
+
+def test_accepts_gainset_mapping_and_array():
+    as_array = evaluate(DEFAULT_GAINS.to_array())
+    assert evaluate(DEFAULT_GAINS) == as_array
+    assert evaluate(DEFAULT_GAINS.as_dict()) == as_array
+    assert evaluate(list(DEFAULT_GAINS.to_array())) == as_array
+
+
+def test_gainset_round_trip_and_bounds():
+    g = GainSet.from_array(np.arange(8) * 0.01)
+    np.testing.assert_array_equal(GainSet.from_array(g.to_array()).to_array(), g.to_array())
+    lower, upper = GainSet.bounds()
+    assert lower.shape == upper.shape == (8,)
+    np.testing.assert_array_equal(upper, [5, 0.1, 50, 0.3, 10, 5, 0.1, 50])
+
+
+def test_fuzzy_scalings_change_the_response():
+    plain = GainSet(DEFAULT_GAINS.kp0, DEFAULT_GAINS.ki0, DEFAULT_GAINS.kd0)
+    assert evaluate(plain)["cost"] != evaluate(DEFAULT_GAINS)["cost"]
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ([np.nan, 0, 0, 0, 0, 0, 0, 0], "kp0 must be a finite number"),
+        ([0, np.inf, 0, 0, 0, 0, 0, 0], "ki0 must be a finite number"),
+        ([0, 0, -1, 0, 0, 0, 0, 0], r"kd0 must be a finite number in \[0, 1e\+06\]"),
+        ([0, 0, 0, 0, 0, 0, 0, 2e6], "kud must be"),
+        ([1, 2, 3], r"shape \(8,\)"),
+        ({"kp0": 1, "ki0": 0, "kd0": 0, "kx": 1}, "unknown keys"),
+        ("fast", "gains must be"),
+    ],
+)
+def test_bad_gains_are_rejected_with_the_parameter_named(bad, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate(bad)
+
+
+def test_bad_batch_names_the_row():
+    gains = np.tile(DEFAULT_GAINS.to_array(), (3, 1))
+    gains[2, 4] = -1.0
+    with pytest.raises(ValueError, match=r"kec \(row 2\)"):
+        evaluate_batch(gains)
+    with pytest.raises(ValueError, match=r"shape \(n, 8\)"):
+        evaluate_batch(np.zeros((2, 7)))
+
+
+def test_unknown_mode_is_rejected():
+    with pytest.raises(ValueError, match="mode must be one of"):
+        evaluate(DEFAULT_GAINS, "cold")
+
+
+def test_gainset_validates_its_fields():
+    with pytest.raises(ValueError, match="ke must be"):
+        GainSet(1, 0, 0, ke=-0.1)
+    assert GAIN_NAMES == ("kp0", "ki0", "kd0", "ke", "kec", "kup", "kui", "kud")
