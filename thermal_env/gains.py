@@ -119,5 +119,8 @@ def as_gain_array(gains, *, batch: bool = False) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-#: The documented default gain set (see docs/benchmark.md, "Default gain set").
-DEFAULT_GAINS = GainSet(kp0=1.0, ki0=0.01, kd0=10.0, ke=0.03, kec=3.0, kup=0.5, kui=0.005, kud=5.0)
+#: The documented default gain set (docs/benchmark.md, "Default gain set"): the SIMC PI
+#: base gains of the nominal plant (Kc = T / (K (tau_c + tau)) = 1.33, tau_I = T, tau_c = tau),
+#: input scalings that map e = 100 degC and ec = 1 degC/s to the edge of the universe, and
+#: output scalings that let the fuzzy engine move Kp and Ki by about +-40 % and Kd in [0, 5].
+DEFAULT_GAINS = GainSet(kp0=1.33, ki0=0.0111, kd0=0.0, ke=0.03, kec=3.0, kup=0.5, kui=0.004, kud=5.0)
