@@ -1,0 +1,139 @@
+"""Reference optimisers a user would pick instead of a PSO variant.
+
+* ``random``: uniform random search, ``popsize`` points per batch.
+* ``cmaes``: pycma's CMA-ES (N. Hansen, "The CMA evolution strategy: a tutorial",
+  arXiv:1604.00772), in the box scaled to [0, 1]^d, x0 = centre, sigma0 = 0.3, population 20,
+  pycma's ``BoundTransform`` for the box. pycma's own termination criteria are ignored:
+  the budget decides.
+* ``de``: scipy's ``differential_evolution`` (Storn & Price 1997; scipy's defaults:
+  ``best1bin``, mutation dithered in [0.5, 1), recombination 0.7), population 20 drawn
+  uniformly from our generator, ``vectorized=True`` and ``updating="deferred"`` so that a
+  generation is one batch, no polishing, tolerance 0; restarted if it converges early.
+* ``ngopt`` (extra, if nevergrad is installed): nevergrad's NGOpt algorithm selector with
+  ``num_workers = popsize``. Known issue: with nevergrad 1.0.12 and numpy >= 2.4, the metamodel
+  algorithms that NGOpt selects for budgets below about 600 in 8-D fail inside nevergrad
+  (``float()`` of a 1-element array); at the benchmark's budget of 600 it selects NGOpt16, which works.
+* ``pyswarms`` (extra, if pyswarms is installed): pyswarms' ``GlobalBestPSO`` with the same
+  constriction coefficients as our ``pso`` (w = 0.7298, c1 = c2 = 1.49618), its default
+  periodic bound handling and no velocity clamp: an independent implementation to check ours.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Optimizer
+from .isolation import CallbackDriven, PrivateGlobalRandom
+
+
+class RandomSearch(Optimizer):
+    """Uniform random search over the box."""
+
+    name = "random"
+
+    def _ask(self) -> np.ndarray:
+        return self.uniform(self.popsize)
+
+    def _tell(self, X: np.ndarray, F: np.ndarray) -> None:
+        pass
+
+
+class CMAES(Optimizer):
+    """pycma's CMA-ES on the box scaled to [0, 1]^d (sigma0 = 0.3 of the range)."""
+
+    name = "cmaes"
+
+    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, sigma0: float = 0.3) -> None:
+        super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter)
+        if not (0.0 < sigma0 < 1.0):
+            raise ValueError(f"sigma0 must be in (0, 1) (a fraction of the range), got {sigma0!r}")
+        import cma
+
+        cma_seed = int(self.rng.integers(1, 2**31))
+        self._random = PrivateGlobalRandom(cma_seed)
+        options = {"popsize": self.popsize, "bounds": [0.0, 1.0], "seed": cma_seed, "verbose": -9, "verb_log": 0}
+        with self._random:
+            self._es = cma.CMAEvolutionStrategy(np.full(self.dim, 0.5), sigma0, options)
+        self._z: list[np.ndarray] = []
+
+    def _ask(self) -> np.ndarray:
+        with self._random:
+            self._z = self._es.ask()
+        return self.lower + np.clip(np.array(self._z), 0.0, 1.0) * self.width
+
+    def _tell(self, X: np.ndarray, F: np.ndarray) -> None:
+        if F.size < len(self._z):
+            return  # a truncated final batch: the run ends here
+        finite = np.where(np.isfinite(F), F, np.finfo(float).max)
+        with self._random:
+            self._es.tell(self._z, finite.tolist())
+
+
+class DifferentialEvolution(CallbackDriven):
+    """scipy's ``differential_evolution``, one generation per batch."""
+
+    name = "de"
+
+    def _run(self, objective) -> None:
+        from scipy.optimize import differential_evolution
+
+        init = self.uniform(self.popsize)
+        differential_evolution(
+            lambda x: objective(x.T),
+            list(zip(self.lower, self.upper, strict=True)),
+            init=init,
+            popsize=self.popsize,
+            maxiter=10**9,
+            tol=0.0,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            rng=self.rng,
+        )
+
+
+class PySwarmsGlobalBest(CallbackDriven):
+    """pyswarms' ``GlobalBestPSO`` (w = 0.7298, c1 = c2 = 1.49618)."""
+
+    name = "pyswarms"
+
+    def _run(self, objective) -> None:
+        import logging
+
+        from pyswarms.single import GlobalBestPSO
+
+        logging.getLogger("pyswarms").setLevel(logging.ERROR)
+        init = self.uniform(self.popsize)
+        swarm = GlobalBestPSO(self.popsize, self.dim, {"c1": 1.49618, "c2": 1.49618, "w": 0.7298},
+                              bounds=(self.lower, self.upper), init_pos=init)
+        swarm.optimize(lambda x: objective(np.clip(x, self.lower, self.upper)), iters=10**9, verbose=False)
+
+
+class NGOpt(Optimizer):
+    """nevergrad's NGOpt, ``popsize`` candidates per batch."""
+
+    name = "ngopt"
+
+    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
+        super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter)
+        self._random = PrivateGlobalRandom(int(self.rng.integers(2**32)))
+        self._opt = None
+        self._candidates: list = []
+
+    def _ask(self) -> np.ndarray:
+        import nevergrad as ng
+
+        with self._random:
+            if self._opt is None:  # built here: the budget is known once minimize() has set max_iter
+                param = ng.p.Array(shape=(self.dim,), lower=self.lower, upper=self.upper)
+                param.random_state = np.random.RandomState(int(self.rng.integers(2**32)))
+                self._opt = ng.optimizers.NGOpt(parametrization=param, budget=self.popsize * self.max_iter,
+                                                num_workers=self.popsize)
+            self._candidates = [self._opt.ask() for _ in range(self.popsize)]
+        return np.array([c.value for c in self._candidates])
+
+    def _tell(self, X: np.ndarray, F: np.ndarray) -> None:
+        finite = np.where(np.isfinite(F), F, np.finfo(float).max)
+        with self._random:
+            for candidate, value in zip(self._candidates, finite, strict=False):
+                self._opt.tell(candidate, float(value))

@@ -1,0 +1,19 @@
+"""The fixed runs behind tests/data/optimizer_regression.json."""
+
+import importlib.metadata
+
+import optimizers
+
+from .functions import BOX_8D, rosenbrock
+
+LIBRARIES = {"cmaes": ["cma"], "de": ["scipy"], "ngopt": ["nevergrad"], "pyswarms": ["pyswarms"]}
+
+
+def regression_run(name: str) -> float:
+    """Best value of ``name`` on Rosenbrock in d = 8, [-5, 5]^8, budget 600, seed 0."""
+    return float(optimizers.get(name)(BOX_8D, seed=0).minimize(rosenbrock, 600).fun)
+
+
+def library_versions(name: str) -> dict[str, str]:
+    """Versions of the libraries the optimiser wraps (empty for our own)."""
+    return {dist: importlib.metadata.version(dist) for dist in LIBRARIES.get(name, [])}

@@ -1,0 +1,51 @@
+"""The reference optimisers: random, CMA-ES, DE and the optional extras."""
+
+import numpy as np
+import pytest
+
+import optimizers
+
+from .functions import BOX_8D, flat, sphere
+
+
+def test_random_search_is_uniform():
+    opt = optimizers.get("random")(BOX_8D, seed=0, max_iter=100)
+    X = np.concatenate([opt.ask() for _ in range(1) if True])
+    opt.tell(X, sphere(X))
+    samples = np.concatenate([X] + [_step(opt) for _ in range(99)])
+    assert abs(samples.mean()) < 0.1
+    assert samples.std() == pytest.approx(10 / np.sqrt(12), rel=0.05)
+
+
+def _step(opt):
+    X = opt.ask()
+    opt.tell(X, sphere(X))
+    return X
+
+
+def test_de_generation_is_one_batch_and_restarts_on_convergence():
+    opt = optimizers.get("de")(BOX_8D, seed=0)
+    result = opt.minimize(flat, 600)  # DE converges at once on a flat function, then restarts
+    assert result.nfev == 600
+    assert result.info["restarts"] >= 1
+    assert not opt._thread.is_alive()
+
+
+def test_cmaes_uses_population_20_in_the_scaled_box():
+    opt = optimizers.get("cmaes")(BOX_8D, seed=0)
+    X = opt.ask()
+    assert X.shape == (20, 8)
+    assert opt._es.popsize == 20
+
+
+@pytest.mark.parametrize("name, module", [("ngopt", "nevergrad"), ("pyswarms", "pyswarms")])
+def test_extras_register_only_when_installed(name, module, monkeypatch):
+    import importlib.util
+
+    from optimizers import registry
+
+    present = importlib.util.find_spec(module) is not None
+    assert (name in optimizers.available()) == present
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda m, *a: None if m == module else real(m, *a))
+    assert name not in registry.available()
