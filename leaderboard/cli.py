@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -70,6 +71,108 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train_ppo(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from baselines import ppo
+
+    base = ppo.TINY_CONFIG if args.tiny else ppo.PPOConfig()
+    if args.timesteps is not None:
+        if args.timesteps < 1:
+            raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
+        base = dataclasses.replace(base, total_timesteps=args.timesteps)
+    action_types = ("gains", "heater") if args.action_type == "both" else (args.action_type,)
+    report = {}
+    for action_type in action_types:
+        config = dataclasses.replace(base, action_type=action_type, seed=args.seed)
+        agent = ppo.train(config, Path(args.out)) if args.retrain else ppo.load_or_train(config, Path(args.out))
+        metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
+        report[action_type] = {"directory": str(agent.directory), "env_steps_per_s": agent.info["env_steps_per_s"],
+                               "train_seconds": agent.info["train_seconds"], "metrics": metrics}
+        if not args.json:
+            print(f"PPO action_type={action_type}: {agent.directory} "
+                  f"({config.total_timesteps} steps, {agent.info['env_steps_per_s']:,.0f} env steps/s when trained)")
+            print(_format_table(metrics))
+    if args.json:
+        print(json.dumps(_json_safe(report), indent=2))
+    return 0
+
+
+def _seed_list(text: str) -> list[int]:
+    """``30`` (seeds 0..29) or an explicit list ``0,3,7``."""
+    try:
+        if "," in text:
+            seeds = [int(part) for part in text.split(",") if part.strip()]
+        else:
+            seeds = list(range(int(text)))
+    except ValueError:
+        raise ValueError(f"--seeds must be a count (30) or a comma-separated list (0,3,7), got {text!r}") from None
+    if not seeds or min(seeds) < 0:
+        raise ValueError(f"--seeds must give at least one non-negative seed, got {text!r}")
+    return seeds
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import optimizers
+
+    from .runner import OBJECTIVES, objective_function
+
+    if args.optimizer not in optimizers.available():
+        raise ValueError(f"--optimizer must be one of {optimizers.available()}, got {args.optimizer!r}")
+    if args.budget < 1:
+        raise ValueError(f"--budget must be >= 1, got {args.budget}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    objective = args.mode if args.mode in OBJECTIVES else None
+    if objective is None:
+        raise ValueError(f"--mode must be one of {tuple(OBJECTIVES)} for tuning, got {args.mode!r}")
+    opt = optimizers.get(args.optimizer)(GainSet.bounds(), seed=args.seed)
+    result = opt.minimize(objective_function(objective), args.budget)
+    gains = GainSet.from_array(result.x)
+    rows = {mode: thermal_env.evaluate(gains, mode) for mode in MODES}
+    if args.json:
+        print(json.dumps(_json_safe({"optimizer": args.optimizer, "seed": args.seed, "objective": objective,
+                                     "budget": args.budget, "fun": result.fun, "gains": gains.as_dict(),
+                                     "metrics": rows, "info": result.info}), indent=2))
+    else:
+        print(f"{args.optimizer}, seed {args.seed}, {args.budget} evaluations of the {objective} cost: best {result.fun:.6g}")
+        print("gains: " + ", ".join(f"{k}={v:.6g}" for k, v in gains.as_dict().items()))
+        print(_format_table(rows))
+    return 0
+
+
+def cmd_leaderboard(args: argparse.Namespace) -> int:
+    import time
+
+    from . import report
+    from .plan import build_specs
+    from .runner import RunStore, run_all
+
+    start = time.perf_counter()
+    seeds = _seed_list("3" if args.quick and args.seeds is None else (args.seeds or "30"))
+    if args.budget < 1:
+        raise ValueError(f"--budget must be >= 1, got {args.budget}")
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+    ppo_steps = args.ppo_timesteps or (4096 if args.quick else None)
+    specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective,
+                        optimizer_names=args.optimizers.split(",") if args.optimizers else None,
+                        include_baselines=not args.no_baselines, include_ppo=not args.no_ppo, ppo_timesteps=ppo_steps,
+                        include_beta=not args.no_beta)
+    out = Path(args.out)
+    store = RunStore(out / "store")
+    jobs = args.jobs or (os.cpu_count() or 1)
+    records = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(out / "ppo"),
+                      progress=not args.quiet)
+    config = {"seeds": len(seeds), "budget": args.budget, "objective": args.objective}
+    wall = time.perf_counter() - start
+    files = report.write_report(records, out, config, wall)
+    failed = sum(r["status"] != "ok" for r in records)
+    wall = time.perf_counter() - start
+    print(f"{len(records)} runs ({failed} failed) -> {files['leaderboard']} in {wall:.1f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="thermal-bench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -78,6 +181,40 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--mode", default="all", choices=(*MODES, "all"), help="mode to evaluate (default: all)")
     ev.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ev.set_defaults(func=cmd_evaluate)
+
+    tr = sub.add_parser("train-ppo", help="train (or reuse) the PPO agents; needs the 'rl' extra")
+    tr.add_argument("--action-type", default="both", choices=("gains", "heater", "both"))
+    tr.add_argument("--timesteps", type=int, help="training steps (default: PPOConfig's 150 000)")
+    tr.add_argument("--tiny", action="store_true", help="a few seconds of training, for smoke tests")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", default=str(Path("results") / "ppo"), help="model cache directory (default: results/ppo)")
+    tr.add_argument("--retrain", action="store_true", help="train even if a model for this config is cached")
+    tr.add_argument("--json", action="store_true")
+    tr.set_defaults(func=cmd_train_ppo)
+
+    tu = sub.add_parser("tune", help="one optimiser run on the benchmark objective; prints the gains and metrics")
+    tu.add_argument("--optimizer", default="lmpso", help="a name from optimizers.available() (default: lmpso)")
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--mode", default="nominal", help="objective: nominal (the paper's) or robust (mean of 3 modes)")
+    tu.add_argument("--budget", type=int, default=600, help="objective evaluations (default: 600, the paper's)")
+    tu.add_argument("--json", action="store_true")
+    tu.set_defaults(func=cmd_tune)
+
+    lb = sub.add_parser("leaderboard", help="rank every optimiser and baseline; writes --out (default: results)")
+    lb.add_argument("--out", default="results", help="output directory (default: results)")
+    lb.add_argument("--seeds", help="number of seeds (default 30; 3 with --quick) or a list like 0,3,7")
+    lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
+    lb.add_argument("--objective", default="nominal", choices=("nominal", "robust"))
+    lb.add_argument("--optimizers", help="comma-separated subset of optimizers.available() (default: all)")
+    lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
+    lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
+    lb.add_argument("--quick", action="store_true", help="3 seeds and a small PPO budget: under a minute")
+    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps (default: PPOConfig's)")
+    lb.add_argument("--no-ppo", action="store_true", help="leave out the PPO agents")
+    lb.add_argument("--no-baselines", action="store_true", help="leave out the tuning rules and empirical fuzzy")
+    lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")
+    lb.add_argument("--quiet", action="store_true", help="no progress bar (for CI logs)")
+    lb.set_defaults(func=cmd_leaderboard)
     return parser
 
 

@@ -1,0 +1,37 @@
+"""Which runs a leaderboard consists of."""
+
+from __future__ import annotations
+
+import optimizers
+from baselines import available as baseline_names
+
+from .runner import OBJECTIVES, RunSpec
+
+__all__ = ["build_specs", "BETAS"]
+
+#: The Levy indices of the paper's sensitivity figure; 1.5 is LMPSO's default (the main run).
+BETAS = (1.0, 2.0)
+
+
+def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
+                include_baselines: bool = True, include_ppo: bool = True, ppo_timesteps: int | None = None,
+                include_beta: bool = True) -> list[RunSpec]:
+    """Every optimiser over ``seeds``, the LMPSO beta variants, the baselines and the PPO agents."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {tuple(OBJECTIVES)}, got {objective!r}")
+    names = optimizer_names or optimizers.available()
+    unknown = [n for n in names if n not in optimizers.available()]
+    if unknown:
+        raise ValueError(f"unknown optimisers {unknown}; available: {optimizers.available()}")
+    specs = [RunSpec("optimizer", name, name, seed, budget, objective) for name in names for seed in seeds]
+    if include_beta and "lmpso" in names:
+        specs += [RunSpec("optimizer", "lmpso", f"lmpso[beta={beta}]", seed, budget, objective, (("beta", beta),))
+                  for beta in BETAS for seed in seeds]
+    if include_baselines:
+        specs += [RunSpec("baseline", name, name) for name in baseline_names()]
+    if include_ppo:
+        from baselines.ppo import PPOConfig
+
+        steps = ppo_timesteps or PPOConfig().total_timesteps
+        specs += [RunSpec("ppo", action_type, f"ppo_{action_type}", 0, steps) for action_type in ("gains", "heater")]
+    return specs

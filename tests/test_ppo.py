@@ -1,0 +1,51 @@
+"""PPO: train a few thousand steps, save, reload, evaluate identically; config changes retrain."""
+
+import dataclasses
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines.ppo import TINY_CONFIG, PPOConfig, evaluate_agent, load_or_train  # noqa: E402
+from thermal_env import evaluate  # noqa: E402
+
+
+@pytest.mark.parametrize("action_type", ["gains", "heater"])
+def test_train_save_reload_evaluate(tmp_path, action_type):
+    config = dataclasses.replace(TINY_CONFIG, action_type=action_type)
+    trained = load_or_train(config, tmp_path, progress=False)
+    assert (trained.directory / "model.zip").is_file()
+    assert (trained.directory / "learning_curve.png").is_file()
+    assert trained.info["env_steps_per_s"] > 0
+    first = {mode: evaluate_agent(trained, mode) for mode in ("nominal", "disturbance")}
+    reloaded = load_or_train(config, tmp_path, progress=False)
+    assert reloaded.model is not trained.model
+    for mode, metrics in first.items():
+        assert evaluate_agent(reloaded, mode) == metrics
+        assert metrics.keys() == evaluate(config.base_gains, mode).keys()
+
+
+def test_changed_config_retrains(tmp_path):
+    first = load_or_train(TINY_CONFIG, tmp_path, progress=False)
+    changed = dataclasses.replace(TINY_CONFIG, learning_rate=1e-3)
+    second = load_or_train(changed, tmp_path, progress=False)
+    assert second.directory != first.directory
+    assert second.info["train_seconds"] != first.info["train_seconds"]
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="action_type must be one of"):
+        PPOConfig(action_type="valve")
+
+
+def test_missing_rl_extra_names_the_extra():
+    code = (
+        "import sys; sys.modules['stable_baselines3'] = None\n"
+        "from baselines.ppo import TINY_CONFIG, load_or_train\n"
+        "try:\n    load_or_train(TINY_CONFIG)\nexcept ImportError as e:\n    print(e)\n"
+        "import baselines, thermal_env; print(baselines.get('simc').kp0 > 0)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "thermal-fopdt-bench[rl]" in out and "True" in out
