@@ -8,6 +8,8 @@ final ``info["metrics"]``, computed by the same kernel).
 
 Choices (defaults of :class:`PPOConfig`):
 
+* Per action type, :func:`default_config` sets the training budget and the initial action
+  noise; everything else is shared.
 * Hyperparameters are SB3's PPO defaults (those of Schulman et al. 2017 for MuJoCo, which RL
   Baselines3 Zoo also starts from): lr 3e-4, n_steps 2048, batch 64, 10 epochs, clip 0.2,
   GAE lambda 0.95, a 64-64 tanh MLP; gamma = 0.995 instead of 0.99 because an episode lasts
@@ -38,7 +40,8 @@ import numpy as np
 from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION
 from thermal_env.env import ACTION_TYPES, ThermalFOPDTEnv
 
-__all__ = ["PPOConfig", "TrainedAgent", "train", "load_or_train", "evaluate_agent", "DEFAULT_DIR", "TINY_CONFIG"]
+__all__ = ["PPOConfig", "TrainedAgent", "train", "load_or_train", "evaluate_agent", "default_config", "DEFAULT_DIR",
+           "TINY_CONFIG"]
 
 DEFAULT_DIR = Path("results") / "ppo"
 _INSTALL_HINT = "PPO needs the 'rl' extra: pip install -c constraints.txt 'thermal-fopdt-bench[rl]'"
@@ -62,6 +65,7 @@ class PPOConfig:
     clip_range: float = 0.2
     ent_coef: float = 0.0
     net_arch: tuple[int, ...] = (64, 64)
+    log_std_init: float = 0.0
     normalize: bool = True
     base_gains: tuple[float, ...] = field(default_factory=lambda: tuple(DEFAULT_GAINS.to_array().tolist()))
 
@@ -84,6 +88,19 @@ class PPOConfig:
 
 #: A budget for tests: a few seconds of training.
 TINY_CONFIG = PPOConfig(total_timesteps=2048, n_steps=512, batch_size=64, n_epochs=2)
+
+
+def default_config(action_type: str = "gains") -> PPOConfig:
+    """The documented default agent of each action type (docs/baselines.md, "PPO runs tried").
+
+    ``gains``: 100 000 steps, initial action std exp(-1.5) = 0.22 (with std 1 the noise on the
+    gain corrections swamps the signal: the agent got worse as it trained). ``heater``:
+    300 000 steps, initial std exp(-1) = 0.37; it needs more experience than the gains agent,
+    which starts from a working PI controller.
+    """
+    if action_type == "heater":
+        return PPOConfig(action_type="heater", total_timesteps=300_000, log_std_init=-1.0)
+    return PPOConfig(action_type=action_type, total_timesteps=100_000, log_std_init=-1.5)
 
 
 @dataclass
@@ -143,7 +160,8 @@ def train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) ->
     model = PPO(
         "MlpPolicy", venv, learning_rate=config.learning_rate, n_steps=config.n_steps, batch_size=config.batch_size,
         n_epochs=config.n_epochs, gamma=config.gamma, gae_lambda=config.gae_lambda, clip_range=config.clip_range,
-        ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=config.seed, verbose=0,
+        ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch), "log_std_init": config.log_std_init},
+        seed=config.seed, verbose=0,
         device="cpu",
     )
     start = time.perf_counter()

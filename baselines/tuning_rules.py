@@ -68,7 +68,8 @@ def cohen_coon(plant: PlantParams = NOMINAL_PLANT) -> GainSet:
     """
     k, t, tau = plant.gain, plant.time_constant_s, plant.dead_time_s
     r = tau / t
-    return isa_to_ideal(t / (k * tau) * (4.0 / 3.0 + r / 4.0), tau * (32.0 + 6.0 * r) / (13.0 + 8.0 * r), 4.0 * tau / (11.0 + 2.0 * r))
+    kc = t / (k * tau) * (4.0 / 3.0 + r / 4.0)
+    return isa_to_ideal(kc, tau * (32.0 + 6.0 * r) / (13.0 + 8.0 * r), 4.0 * tau / (11.0 + 2.0 * r))
 
 
 def simc(plant: PlantParams = NOMINAL_PLANT, tau_c_s: float | None = None) -> GainSet:
@@ -90,7 +91,8 @@ def amigo(plant: PlantParams = NOMINAL_PLANT) -> GainSet:
     for PID control", J. Process Control 14, 2004; *Advanced PID Control*, ISA 2006, sec. 7.6.
     """
     k, t, tau = plant.gain, plant.time_constant_s, plant.dead_time_s
-    return isa_to_ideal((0.2 + 0.45 * t / tau) / k, tau * (0.4 * tau + 0.8 * t) / (tau + 0.1 * t), 0.5 * tau * t / (0.3 * tau + t))
+    kc = (0.2 + 0.45 * t / tau) / k
+    return isa_to_ideal(kc, tau * (0.4 * tau + 0.8 * t) / (tau + 0.1 * t), 0.5 * tau * t / (0.3 * tau + t))
 
 
 def itae_setpoint(plant: PlantParams = NOMINAL_PLANT) -> GainSet:

@@ -76,14 +76,14 @@ def cmd_train_ppo(args: argparse.Namespace) -> int:
 
     from baselines import ppo
 
-    base = ppo.TINY_CONFIG if args.tiny else ppo.PPOConfig()
-    if args.timesteps is not None:
-        if args.timesteps < 1:
-            raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
-        base = dataclasses.replace(base, total_timesteps=args.timesteps)
+    if args.timesteps is not None and args.timesteps < 1:
+        raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
     action_types = ("gains", "heater") if args.action_type == "both" else (args.action_type,)
     report = {}
     for action_type in action_types:
+        base = ppo.TINY_CONFIG if args.tiny else ppo.default_config(action_type)
+        if args.timesteps is not None:
+            base = dataclasses.replace(base, total_timesteps=args.timesteps)
         config = dataclasses.replace(base, action_type=action_type, seed=args.seed)
         agent = ppo.train(config, Path(args.out)) if args.retrain else ppo.load_or_train(config, Path(args.out))
         metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
@@ -162,9 +162,11 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     out = Path(args.out)
     store = RunStore(out / "store")
     jobs = args.jobs or (os.cpu_count() or 1)
+    from_store = sum(1 for spec in specs if (store.load(spec.key()) or {}).get("status") == "ok")
     records = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(out / "ppo"),
                       progress=not args.quiet)
-    config = {"seeds": len(seeds), "budget": args.budget, "objective": args.objective}
+    config = {"seeds": len(seeds), "budget": args.budget, "objective": args.objective, "jobs": jobs,
+              "from_store": from_store}
     wall = time.perf_counter() - start
     files = report.write_report(records, out, config, wall)
     failed = sum(r["status"] != "ok" for r in records)
@@ -184,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train-ppo", help="train (or reuse) the PPO agents; needs the 'rl' extra")
     tr.add_argument("--action-type", default="both", choices=("gains", "heater", "both"))
-    tr.add_argument("--timesteps", type=int, help="training steps (default: PPOConfig's 150 000)")
+    tr.add_argument("--timesteps", type=int, help="training steps (default: baselines.ppo.default_config's)")
     tr.add_argument("--tiny", action="store_true", help="a few seconds of training, for smoke tests")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", default=str(Path("results") / "ppo"), help="model cache directory (default: results/ppo)")
@@ -209,7 +211,7 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
     lb.add_argument("--quick", action="store_true", help="3 seeds and a small PPO budget: under a minute")
-    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps (default: PPOConfig's)")
+    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps (default: baselines.ppo.default_config's)")
     lb.add_argument("--no-ppo", action="store_true", help="leave out the PPO agents")
     lb.add_argument("--no-baselines", action="store_true", help="leave out the tuning rules and empirical fuzzy")
     lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")

@@ -30,8 +30,9 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     if include_baselines:
         specs += [RunSpec("baseline", name, name) for name in baseline_names()]
     if include_ppo:
-        from baselines.ppo import PPOConfig
+        from baselines.ppo import default_config
 
-        steps = ppo_timesteps or PPOConfig().total_timesteps
-        specs += [RunSpec("ppo", action_type, f"ppo_{action_type}", 0, steps) for action_type in ("gains", "heater")]
+        for action_type in ("gains", "heater"):
+            steps = ppo_timesteps or default_config(action_type).total_timesteps
+            specs.append(RunSpec("ppo", action_type, f"ppo_{action_type}", 0, steps))
     return specs

@@ -112,7 +112,7 @@ def _perform(spec: RunSpec, ppo_dir: str | None) -> dict:
 
         from baselines import ppo
 
-        config = dataclasses.replace(ppo.PPOConfig(), action_type=spec.name, total_timesteps=spec.budget, seed=spec.seed)
+        config = dataclasses.replace(ppo.default_config(spec.name), total_timesteps=spec.budget, seed=spec.seed)
         agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=False)
         gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
         return {"gains": gains.tolist(), "metrics": {mode: ppo.evaluate_agent(agent, mode) for mode in MODES},
@@ -188,7 +188,8 @@ def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_sc
 
     try:
         if dask_scheduler:
-            from distributed import Client, as_completed as dask_completed
+            from distributed import Client
+            from distributed import as_completed as dask_completed
 
             with Client(dask_scheduler) as client:
                 futures = client.map(execute_run, todo, ppo_dir=ppo_dir, pure=False)
