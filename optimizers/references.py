@@ -20,6 +20,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 from .base import Optimizer
@@ -98,14 +101,22 @@ class PySwarmsGlobalBest(CallbackDriven):
     name = "pyswarms"
 
     def _run(self, objective) -> None:
-        import logging
-
-        from pyswarms.single import GlobalBestPSO
-
-        logging.getLogger("pyswarms").setLevel(logging.ERROR)
         init = self.uniform(self.popsize)
-        swarm = GlobalBestPSO(self.popsize, self.dim, {"c1": 1.49618, "c2": 1.49618, "w": 0.7298},
-                              bounds=(self.lower, self.upper), init_pos=init)
+        # Every pyswarms Reporter (some built at import, others with the swarm) applies a logging
+        # config that adds a file handler (./report.log) and an INFO stream handler to the root
+        # logger. LOG_CFG points them at an empty config instead, while they are being built.
+        previous = os.environ.get("LOG_CFG")
+        os.environ["LOG_CFG"] = str(Path(__file__).with_name("pyswarms_logging.yaml"))
+        try:
+            from pyswarms.single import GlobalBestPSO
+
+            swarm = GlobalBestPSO(self.popsize, self.dim, {"c1": 1.49618, "c2": 1.49618, "w": 0.7298},
+                                  bounds=(self.lower, self.upper), init_pos=init)
+        finally:
+            if previous is None:
+                del os.environ["LOG_CFG"]
+            else:
+                os.environ["LOG_CFG"] = previous
         swarm.optimize(lambda x: objective(np.clip(x, self.lower, self.upper)), iters=10**9, verbose=False)
 
 

@@ -49,3 +49,14 @@ def test_extras_register_only_when_installed(name, module, monkeypatch):
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda m, *a: None if m == module else real(m, *a))
     assert name not in registry.available()
+
+
+def test_pyswarms_leaves_logging_and_the_working_directory_alone(tmp_path, monkeypatch):
+    pytest.importorskip("pyswarms")
+    import logging
+
+    monkeypatch.chdir(tmp_path)
+    handlers = list(logging.getLogger().handlers)
+    optimizers.get("pyswarms")(BOX_8D, seed=0).minimize(sphere, 100)
+    assert logging.getLogger().handlers == handlers
+    assert not (tmp_path / "report.log").exists()
