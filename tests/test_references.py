@@ -52,8 +52,11 @@ def test_extras_register_only_when_installed(name, module, monkeypatch):
 
 
 def test_pyswarms_leaves_logging_and_the_working_directory_alone(tmp_path, monkeypatch):
-    pytest.importorskip("pyswarms")
+    import importlib.util
     import logging
+
+    if importlib.util.find_spec("pyswarms") is None:  # importing it here would configure logging itself
+        pytest.skip("pyswarms is not installed")
 
     monkeypatch.chdir(tmp_path)
     handlers = list(logging.getLogger().handlers)
