@@ -151,3 +151,23 @@ def test_stats_helpers():
     assert adjusted == pytest.approx({"a": 0.03, "b": 0.06, "c": 0.06})
     assert stats.summarise(np.array([1.0, 2.0, np.inf]))[0] == 2.0
     assert stats.summarise(np.array([1.0, np.inf, np.inf]))[0] == np.inf
+
+
+def test_robust_objective_is_the_mean_of_three_modes():
+    from thermal_env import DEFAULT_GAINS, evaluate
+
+    X = np.stack([DEFAULT_GAINS.to_array(), np.array([2.0, 0.02, 20.0, 0.1, 5.0, 1.0, 0.01, 10.0])])
+    robust = runner.objective_function("robust")(X)
+    for row, value in zip(X, robust, strict=True):
+        expected = np.mean([evaluate(row, mode)["cost"] for mode in ("nominal", "disturbance", "composite")])
+        assert value == pytest.approx(expected, rel=1e-12)
+
+
+def test_tune_with_the_robust_objective(capsys):
+    import json
+
+    assert main(["tune", "--optimizer", "random", "--mode", "robust", "--budget", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    metrics = out["metrics"]
+    mean = np.mean([metrics[m]["cost"] for m in ("nominal", "disturbance", "composite")])
+    assert out["objective"] == "robust" and out["fun"] == pytest.approx(mean, rel=1e-12)

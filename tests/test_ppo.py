@@ -49,3 +49,17 @@ def test_missing_rl_extra_names_the_extra():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "thermal-fopdt-bench[rl]" in out and "True" in out
+
+
+def test_train_ppo_command(tmp_path, capsys):
+    import json
+
+    from leaderboard.cli import main
+
+    assert main(["train-ppo", "--tiny", "--action-type", "heater", "--out", str(tmp_path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"heater"}
+    assert report["heater"]["env_steps_per_s"] > 0
+    assert set(report["heater"]["metrics"]) == {"nominal", "disturbance", "composite", "drift"}
+    with pytest.raises(SystemExit):
+        main(["train-ppo", "--timesteps", "0", "--out", str(tmp_path)])

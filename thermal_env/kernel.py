@@ -66,7 +66,7 @@ _BAND = BAND_FRACTION * SETPOINT_C
 
 @numba.njit(cache=True, error_model="numpy")
 def init_state(state, ring, noise):
-    """Reset one lane's ``state`` and delay line ``ring`` to sample 0 (y = 0, v[j < 0] = 0)."""
+    """Reset ``state`` and the delay line ``ring`` to sample 0 (y = 0, v[j < 0] = 0)."""
     state[:] = 0.0
     ring[:] = 0.0
     measured_y = noise[0] if noise.size > 0 else 0.0
