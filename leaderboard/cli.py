@@ -11,6 +11,7 @@ from pathlib import Path
 
 import thermal_env
 from thermal_env import GAIN_NAMES, MODES, GainSet
+from thermal_env.gains import as_gain_array
 
 
 def _parse_gains(text: str | None) -> GainSet:
@@ -23,7 +24,7 @@ def _parse_gains(text: str | None) -> GainSet:
         data = json.loads(path.read_text())
         if isinstance(data, dict) and "gains" in data:
             data = data["gains"]
-        return GainSet(**data) if isinstance(data, dict) else GainSet.from_array(data)
+        return GainSet.from_array(as_gain_array(data))
     numbers = [part for part in text.replace(",", " ").split() if part]
     try:
         values = [float(part) for part in numbers]

@@ -32,3 +32,13 @@ def test_bad_gains_name_the_argument(capsys, gains, message):
     with pytest.raises(SystemExit):
         main(["evaluate", "--gains", gains])
     assert message in capsys.readouterr().err
+
+
+def test_json_file_with_unknown_key(tmp_path, capsys):
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps({"kp0": 1, "ki0": 0, "kd0": 0, "kz": 3}))
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--gains", str(path)])
+    assert "unknown keys ['kz']" in capsys.readouterr().err
+    path.write_text(json.dumps([1, 0.01, 10, 0, 0, 0, 0, 0]))
+    assert main(["evaluate", "--gains", str(path), "--mode", "nominal"]) == 0
