@@ -124,9 +124,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise ValueError(f"--budget must be >= 1, got {args.budget}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    objective = args.mode if args.mode in OBJECTIVES else None
-    if objective is None:
+    if args.mode not in OBJECTIVES:
         raise ValueError(f"--mode must be one of {tuple(OBJECTIVES)} for tuning, got {args.mode!r}")
+    objective = args.mode
     opt = optimizers.get(args.optimizer)(GainSet.bounds(), seed=args.seed)
     result = opt.minimize(objective_function(objective), args.budget)
     gains = GainSet.from_array(result.x)
@@ -163,8 +163,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     out = Path(args.out)
     store = RunStore(out / "store")
     jobs = args.jobs or (os.cpu_count() or 1)
-    from_store = sum(1 for spec in specs if (store.load(spec.key()) or {}).get("status") == "ok")
-    records = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(out / "ppo"),
+    records, from_store = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(out / "ppo"),
                       progress=not args.quiet)
     config = {"seeds": len(seeds), "budget": args.budget, "objective": args.objective, "jobs": jobs,
               "from_store": from_store}

@@ -12,6 +12,7 @@ import pandas as pd
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES, physical_floor
 
 from . import plots, stats
+from .plan import SENSITIVITY_BETAS, beta_label, is_beta_variant
 
 __all__ = ["runs_table", "write_report", "PAPER_TABLE"]
 
@@ -60,11 +61,29 @@ def _fmt(value: float) -> str:
     return f"{value:.4g}" if abs(value) >= 1 else f"{value:.3g}"
 
 
-def _cell(values: np.ndarray) -> str:
-    med, q1, q3 = stats.summarise(values)
-    if len(values) == 1:
+def _cell(med: float, q1: float, q3: float, n: int) -> str:
+    """``median [q1, q3]``, or the value alone for a single run."""
+    if n == 1:
         return _fmt(med)
     return f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
+
+
+def _summary_cell(row: pd.Series, metric: str) -> str:
+    return _cell(row[f"{metric}_median"], row[f"{metric}_q1"], row[f"{metric}_q3"], row["n"])
+
+
+def _values_cell(values: np.ndarray) -> str:
+    return _cell(*stats.summarise(values), len(values))
+
+
+def _ok(runs: pd.DataFrame, controller: str, mode: str) -> pd.DataFrame:
+    """The successful runs of ``controller`` in ``mode``."""
+    return runs[(runs["controller"] == controller) & (runs["mode"] == mode) & (runs["status"] == "ok")]
+
+
+def _main_experiment(runs: pd.DataFrame) -> pd.DataFrame:
+    """All runs but the beta-sensitivity variants of LMPSO."""
+    return runs[~runs["controller"].map(is_beta_variant)]
 
 
 def _p_text(p: float) -> str:
@@ -75,7 +94,8 @@ def _p_text(p: float) -> str:
 
 def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso") -> pd.DataFrame:
     """The leaderboard of one mode: one row per controller (main experiment only)."""
-    data = runs[(runs["mode"] == mode) & (~runs["controller"].str.contains(r"\[beta="))]
+    data = _main_experiment(runs)
+    data = data[data["mode"] == mode]
     floor = physical_floor(mode)
     ok = data[data["status"] == "ok"]
     optimizer_costs = {c: g["cost"].to_numpy() for c, g in ok[ok["kind"] == "optimizer"].groupby("controller")}
@@ -109,8 +129,7 @@ def _markdown_table(headers: list[str], rows: list[list[str]]) -> str:
 
 def _median_run(runs: pd.DataFrame, controller: str) -> pd.Series:
     """The run of ``controller`` whose nominal cost is the median (lower middle for even n)."""
-    nominal = runs[(runs["controller"] == controller) & (runs["mode"] == "nominal") & (runs["status"] == "ok")]
-    ordered = nominal.sort_values(["cost", "seed"])
+    ordered = _ok(runs, controller, "nominal").sort_values(["cost", "seed"])
     return ordered.iloc[(len(ordered) - 1) // 2]
 
 
@@ -142,10 +161,10 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
             f"{_faster(vs_ipso)} than IPSO and {_faster(vs_pso)} than PSO (the paper: 42.5 % and 46.7 % faster)."
         )
     betas = {}
-    for label in ("lmpso[beta=1.0]", "lmpso", "lmpso[beta=2.0]"):
-        sel = runs[(runs["controller"] == label) & (runs["mode"] == "nominal") & (runs["status"] == "ok")]
+    for beta in SENSITIVITY_BETAS:
+        sel = _ok(runs, beta_label(beta), "nominal")
         if len(sel):
-            betas["1.5" if label == "lmpso" else label[-4:-1]] = float(np.median(sel["cost"]))
+            betas[str(beta)] = float(np.median(sel["cost"]))
     if len(betas) == 3:
         best = min(betas, key=betas.get)
         out.append(
@@ -177,7 +196,7 @@ def write_report(records: list[dict], out: Path, config: dict, wall_time_s: floa
     histories: dict[str, list] = {}
     for rec in ok_opt:
         histories.setdefault(rec["spec"]["label"], []).append(rec["history"])
-    histories_arr = {k: np.array(v) for k, v in histories.items() if "[beta=" not in k}
+    histories_arr = {k: np.array(v) for k, v in histories.items() if not is_beta_variant(k)}
     conv_rows = []
     for label, runs_h in sorted(histories_arr.items()):
         q1, med, q3 = np.quantile(runs_h, [0.25, 0.5, 0.75], axis=0)
@@ -201,7 +220,7 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
         plots.final_costs(final, files["final_costs"], floor)
     schemes = {}
     for letter, controller in SCHEMES.items():
-        if (runs["controller"] == controller).any() and ((runs["controller"] == controller) & (runs["status"] == "ok")).any():
+        if ((runs["controller"] == controller) & (runs["status"] == "ok")).any():
             schemes[f"{letter}: {controller}"] = _gains(_median_run(runs, controller))
     if schemes:
         for mode, name, title in (("nominal", "step_nominal.png", "Step responses (median run of each scheme), nominal"),
@@ -210,9 +229,9 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
             files[mode] = out / name
             plots.responses(schemes, mode, files[mode], title)
     betas = {}
-    for label, key in (("lmpso[beta=1.0]", "beta=1.0"), ("lmpso", "beta=1.5"), ("lmpso[beta=2.0]", "beta=2.0")):
-        if label in histories:
-            betas[key] = np.array(histories[label])[:, -1]
+    for beta in SENSITIVITY_BETAS:
+        if beta_label(beta) in histories:
+            betas[f"beta={beta}"] = np.array(histories[beta_label(beta)])[:, -1]
     if len(betas) == 3:
         files["beta"] = out / "beta_sensitivity.png"
         plots.beta_sensitivity(betas, files["beta"])
@@ -253,19 +272,18 @@ def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict,
         headers += ["ITAE / floor", "settling / floor", "p vs LMPSO (Holm)"]
         rows = []
         for _, r in table.iterrows():
-            group = runs[(runs["mode"] == mode) & (runs["controller"] == r["controller"]) & (runs["status"] == "ok")]
             cells = [str(r["rank"]), r["controller"] + (f" ({r['n_failed']} failed)" if r["n_failed"] else ""),
                      r["kind"], str(r["n"])]
-            cells += [_cell(group[m].to_numpy()) for m in TABLE_METRICS]
+            cells += [_summary_cell(r, m) for m in TABLE_METRICS]
             if mode == "disturbance":
-                cells += [_cell(group["peak_deviation"].to_numpy()), _cell(group["recovery_time_s"].to_numpy())]
+                cells += [_summary_cell(r, "peak_deviation"), _summary_cell(r, "recovery_time_s")]
             cells += [f"{r['itae_floor_ratio']:.2f}", f"{r['settling_floor_ratio']:.2f}", _p_text(r["p_vs_lmpso_holm"])]
             rows.append(cells)
         md.append(_markdown_table(headers, rows))
         md.append("")
-        pivot = runs[(runs["mode"] == mode) & (runs["kind"] == "optimizer") & (runs["status"] == "ok")
-                     & (~runs["controller"].str.contains(r"\[beta="))].pivot_table(index="seed", columns="controller",
-                                                                                    values="cost")
+        main = _main_experiment(runs)
+        main = main[(main["mode"] == mode) & (main["kind"] == "optimizer") & (main["status"] == "ok")]
+        pivot = main.pivot_table(index="seed", columns="controller", values="cost")
         stat, p, ranks = stats.friedman(pivot)
         if np.isfinite(p):
             md.append(f"Friedman test across optimisers (seeds as blocks): chi2 = {stat:.1f}, p = {_p_text(p)}. "
@@ -277,10 +295,11 @@ def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict,
     md.append("## LMPSO's Levy index (the paper's sensitivity figure)")
     md.append("")
     rows = []
-    for label, beta in (("lmpso[beta=1.0]", "1.0"), ("lmpso", "1.5"), ("lmpso[beta=2.0]", "2.0")):
-        group = runs[(runs["controller"] == label) & (runs["mode"] == "nominal") & (runs["status"] == "ok")]
+    for beta in SENSITIVITY_BETAS:
+        group = _ok(runs, beta_label(beta), "nominal")
         if len(group):
-            rows.append([beta, str(len(group)), _cell(group["cost"].to_numpy()), _cell(group["settling_time_s"].to_numpy())])
+            rows.append([str(beta), str(len(group)), _values_cell(group["cost"].to_numpy()),
+                         _values_cell(group["settling_time_s"].to_numpy())])
     if rows:
         md.append(_markdown_table(["beta", "n", "nominal cost", "settling time s"], rows))
         md.append("")

@@ -158,8 +158,10 @@ def _worker_init() -> None:
 
 
 def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_scheduler: str | None = None,
-            ppo_dir: str | None = None, progress: bool = True) -> list[dict]:
-    """Execute every spec not yet stored (or stored as failed); return all records in spec order.
+            ppo_dir: str | None = None, progress: bool = True) -> tuple[list[dict], int]:
+    """Execute every spec not yet stored (or stored as failed).
+
+    Returns all records in spec order, and how many of them came from the store.
 
     Parameters
     ----------
@@ -205,4 +207,4 @@ def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_sc
                 finished(execute_run(spec, ppo_dir))
     finally:
         bar.close()
-    return [records[spec.key()] for spec in specs]
+    return [records[spec.key()] for spec in specs], len(specs) - len(todo)
