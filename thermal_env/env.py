@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import gymnasium as gym
@@ -22,6 +23,7 @@ from .spec import (
     VERSION,
     PlantParams,
     check_mode,
+    mode_plant,
     mode_profile,
 )
 
@@ -228,14 +230,9 @@ class ThermalFOPDTEnv(gym.Env):
         return np.clip(obs, _OBSERVATION_LOW, OBSERVATION_BOUND)
 
     def _draw_plant(self) -> PlantParams:
-        base = mode_profile(self.mode)
-        nominal = {
-            "gain": base.b[0] / (1.0 - base.a[0]),
-            "time_constant_s": -SAMPLE_TIME_S / np.log(base.a[0]),
-            "dead_time_s": base.delay_samples * SAMPLE_TIME_S,
-        }
-        drawn = {key: self.np_random.uniform(*self.randomize[key]) if key in self.randomize else nominal[key] for key in nominal}
-        return PlantParams(gain=drawn["gain"], time_constant_s=drawn["time_constant_s"], dead_time_s=drawn["dead_time_s"])
+        # a fixed order of draws, so that a seed gives the same plant whatever the dict's order
+        drawn = {key: self.np_random.uniform(*self.randomize[key]) for key in _RANDOMIZE_KEYS if key in self.randomize}
+        return dataclasses.replace(mode_plant(self.mode), **drawn)
 
 
 def _samples_per_interval(control_interval_s: float) -> int:

@@ -27,6 +27,7 @@ __all__ = [
     "NOMINAL_PLANT",
     "COMPOSITE_PLANT",
     "ModeProfile",
+    "mode_plant",
     "mode_profile",
     "check_mode",
 ]
@@ -92,6 +93,14 @@ def check_mode(mode: str) -> str:
     return mode
 
 
+def mode_plant(mode: str) -> PlantParams:
+    """The constant plant of ``mode`` (the drift mode's plant varies, and is its own)."""
+    check_mode(mode)
+    if mode == "drift":
+        raise ValueError("the 'drift' mode has no constant plant: K and T age over the episode")
+    return COMPOSITE_PLANT if mode == "composite" else NOMINAL_PLANT
+
+
 def _constant_plant(plant: PlantParams) -> tuple[np.ndarray, np.ndarray]:
     a = np.exp(-SAMPLE_TIME_S / plant.time_constant_s)
     return np.full(N_SAMPLES, a), np.full(N_SAMPLES, plant.gain * (1.0 - a))
@@ -121,7 +130,7 @@ def mode_profile(mode: str, plant: PlantParams | None = None) -> ModeProfile:
         delay = NOMINAL_PLANT.delay_samples
     else:
         if plant is None:
-            plant = COMPOSITE_PLANT if mode == "composite" else NOMINAL_PLANT
+            plant = mode_plant(mode)
         a, b = _constant_plant(plant)
         delay = plant.delay_samples
         if mode == "disturbance":
