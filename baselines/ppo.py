@@ -139,6 +139,13 @@ def make_env(config: PPOConfig, mode: str | None = None) -> ThermalFOPDTEnv:
     )
 
 
+def _freeze(normalizer):
+    """Stop updating the observation statistics and return raw rewards: evaluation mode."""
+    normalizer.training = False
+    normalizer.norm_reward = False
+    return normalizer
+
+
 def _directory(config: PPOConfig, root: Path) -> Path:
     return Path(root) / f"{config.action_type}-{config.digest()}"
 
@@ -171,8 +178,7 @@ def train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) ->
     normalizer = venv if config.normalize else None
     if normalizer is not None:
         normalizer.save(str(directory / "vecnormalize.pkl"))
-        normalizer.training = False
-        normalizer.norm_reward = False
+        _freeze(normalizer)
     curve = _learning_curve(monitor_path.with_suffix(".monitor.csv"), config)
     info = {
         "train_seconds": seconds,
@@ -200,9 +206,7 @@ def load_or_train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = 
         model = PPO.load(directory / "model.zip", device="cpu")
         normalizer = None
         if config.normalize:
-            normalizer = VecNormalize.load(str(directory / "vecnormalize.pkl"), DummyVecEnv([lambda: make_env(config)]))
-            normalizer.training = False
-            normalizer.norm_reward = False
+            normalizer = _freeze(VecNormalize.load(str(directory / "vecnormalize.pkl"), DummyVecEnv([lambda: make_env(config)])))
         info = json.loads((directory / "training.json").read_text())
         return TrainedAgent(config, directory, model, normalizer, info)
     return train(config, root, progress)
