@@ -42,8 +42,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .base import _positive_int
+from .ipso import IPSO
 from .levy import levy_steps
-from .swarm import SwarmOptimizer, linear_inertia
 
 
 def reflect(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -54,7 +55,7 @@ def reflect(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return np.where((x >= lower) & (x <= upper), x, folded)  # points inside stay exactly where they are
 
 
-class LMPSO(SwarmOptimizer):
+class LMPSO(IPSO):
     """Levy-Memory PSO: IPSO guided by an elite pool, with Levy mutation on stagnation."""
 
     name = "lmpso"
@@ -62,19 +63,17 @@ class LMPSO(SwarmOptimizer):
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, w_max: float = 0.9,
                  w_min: float = 0.4, c1: float = 2.0, c2: float = 2.0, beta: float = 1.5, alpha: float = 0.01,
                  elite_fraction: float = 0.1, stagnation_iters: int = 3, v_max_fraction: float = 0.2) -> None:
-        super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter, v_max_fraction=v_max_fraction)
+        super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter, w_max=w_max, w_min=w_min, c1=c1, c2=c2,
+                         v_max_fraction=v_max_fraction)
         if not (0.0 < beta <= 2.0):
             raise ValueError(f"beta must be in (0, 2], got {beta!r}")
         if not (alpha > 0.0 and np.isfinite(alpha)):
             raise ValueError(f"alpha must be a finite number > 0, got {alpha!r}")
         if not (0.0 < elite_fraction <= 1.0):
             raise ValueError(f"elite_fraction must be in (0, 1], got {elite_fraction!r}")
-        if isinstance(stagnation_iters, bool) or not isinstance(stagnation_iters, (int, np.integer)) or stagnation_iters < 1:
-            raise ValueError(f"stagnation_iters must be an integer >= 1, got {stagnation_iters!r}")
-        self.w_max, self.w_min, self.c1, self.c2 = float(w_max), float(w_min), float(c1), float(c2)
+        self.stagnation_iters = _positive_int("stagnation_iters", stagnation_iters)
         self.beta, self.alpha = float(beta), float(alpha)
         self.elite_size = max(1, int(round(elite_fraction * popsize)))
-        self.stagnation_iters = int(stagnation_iters)
         self.levy_triggers: list[int] = []
         self._stagnant = 0
         self._last_best = np.inf
@@ -94,8 +93,7 @@ class LMPSO(SwarmOptimizer):
             return
         pool = self.elite_pool()
         social = pool[self.rng.integers(pool.shape[0], size=self.popsize)]
-        w = linear_inertia(self.nit, self.max_iter, self.w_max, self.w_min)
-        self._velocity_step(w, self.c1, self.c2, social)
+        self._velocity_step(self.inertia(), self.c1, self.c2, social)
 
     def _levy_mutation(self) -> None:
         steps = self.alpha * levy_steps(self.rng, self.beta, (self.popsize, self.dim)) * self.width
