@@ -3,21 +3,8 @@
 import numpy as np
 import pytest
 
-from thermal_env import kernel
-from thermal_env.fuzzy import fuzzy_table
+from thermal_env.floors import open_loop_response
 from thermal_env.spec import COMPOSITE_PLANT, N_SAMPLES, NOMINAL_PLANT, SAMPLE_TIME_S, mode_profile
-
-
-def open_loop_response(mode: str, u0: float) -> np.ndarray:
-    """y_k for a constant heater command, through the benchmark's own kernel."""
-    p = mode_profile(mode)
-    state = np.empty(kernel.STATE_SIZE)
-    ring = np.empty(p.delay_samples)
-    record = np.empty((6, N_SAMPLES))
-    kernel.init_state(state, ring, np.empty(0))
-    kernel.advance(state, ring, N_SAMPLES, np.zeros(8), fuzzy_table(), p.a, p.b, p.w, np.empty(0),
-                   p.segment_split, kernel.SOURCE_HEATER, np.array([u0]), record)
-    return record[0]
 
 
 @pytest.mark.parametrize("mode, plant", [("nominal", NOMINAL_PLANT), ("composite", COMPOSITE_PLANT)])

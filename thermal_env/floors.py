@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernel
+from .fuzzy import fuzzy_table
 from .spec import (
     BAND_FRACTION,
     N_SAMPLES,
@@ -31,18 +33,25 @@ from .spec import (
     mode_profile,
 )
 
-__all__ = ["physical_floor", "full_heat_response"]
+__all__ = ["physical_floor", "full_heat_response", "open_loop_response"]
+
+
+def open_loop_response(mode: str, u: float) -> np.ndarray:
+    """The response y_k (degC) of ``mode`` to a constant heater command ``u``, through the kernel."""
+    profile = mode_profile(mode)
+    state = np.empty(kernel.STATE_SIZE)
+    ring = np.empty(profile.delay_samples)
+    record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES))
+    no_noise = np.empty(0)
+    kernel.init_state(state, ring, no_noise)
+    kernel.advance(state, ring, N_SAMPLES, np.zeros(8), fuzzy_table(), profile.a, profile.b, profile.w, no_noise,
+                   profile.segment_split, kernel.SOURCE_HEATER, np.array([float(u)]), record)
+    return record[0]
 
 
 def full_heat_response(mode: str) -> np.ndarray:
     """The open-loop response y_k (degC) of ``mode`` to u = U_MAX at every sample."""
-    profile = mode_profile(mode)
-    v = U_MAX + profile.w
-    y = np.zeros(N_SAMPLES)
-    for k in range(N_SAMPLES - 1):
-        delayed = v[k - profile.delay_samples] if k >= profile.delay_samples else 0.0
-        y[k + 1] = profile.a[k] * y[k] + profile.b[k] * delayed
-    return y
+    return open_loop_response(mode, U_MAX)
 
 
 def physical_floor(mode: str) -> dict[str, float]:
