@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from . import kernel
-from .evaluate import METRIC_NAMES, metric_names
+from .evaluate import METRIC_NAMES, metrics_dict
 from .fuzzy import fuzzy_table
 from .gains import DEFAULT_GAINS, as_gain_array
 from .spec import (
@@ -205,8 +205,7 @@ class ThermalFOPDTEnv(gym.Env):
         info: dict[str, Any] = {}
         if truncated:
             kernel.finalise(self._state, p.segment_split, self._metrics_out)
-            names = metric_names(self.mode)
-            info["metrics"] = {name: float(self._metrics_out[METRIC_NAMES.index(name)]) for name in names}
+            info["metrics"] = metrics_dict(self._metrics_out, self.mode)
             self._needs_reset = True
         return self._observation(), float(reward), False, truncated, info
 

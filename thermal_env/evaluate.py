@@ -31,6 +31,11 @@ def metric_names(mode: str) -> tuple[str, ...]:
     return tuple(name for name in METRIC_NAMES if name not in kernel.DISTURBANCE_METRICS)
 
 
+def metrics_dict(row: np.ndarray, mode: str) -> dict[str, float]:
+    """The kernel's metric row (order ``METRIC_NAMES``) as the dict that ``evaluate`` returns for ``mode``."""
+    return {name: float(row[METRIC_NAMES.index(name)]) for name in metric_names(mode)}
+
+
 def evaluate_batch(gains, mode: str = "nominal") -> dict[str, np.ndarray]:
     """Score many gain sets at once: the optimisers' objective.
 
@@ -107,6 +112,6 @@ def simulate(gains, mode: str = "nominal") -> Trajectory:
     )
     out = np.empty(len(METRIC_NAMES))
     kernel.finalise(state, profile.segment_split, out)
-    metrics = {name: float(out[METRIC_NAMES.index(name)]) for name in metric_names(mode)}
+    metrics = metrics_dict(out, mode)
     rows = dict(zip(kernel.TRAJ_NAMES, record, strict=True))
     return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **rows)
