@@ -10,11 +10,12 @@ import time
 
 import gymnasium as gym
 import numpy as np
+from numba.core.dispatcher import Dispatcher
 
 import thermal_env
 from thermal_env import GainSet, evaluate_batch, kernel
 from thermal_env.evaluate import _profile
-from thermal_env.fuzzy import fuzzy_table, lookup
+from thermal_env.fuzzy import fuzzy_table
 
 
 def best_of(fn, repeats: int = 5) -> float:
@@ -27,21 +28,27 @@ def best_of(fn, repeats: int = 5) -> float:
 
 
 def plain_python_episode(gains: np.ndarray, mode: str = "nominal") -> float:
-    """One episode through the kernel's Python source (``py_func``), numba bypassed."""
+    """One episode through the kernel's Python source, numba bypassed.
+
+    ``kernel.advance.py_func`` calls the per-sample functions as module globals, so those are
+    swapped for their ``py_func`` for the run.
+    """
     profile = _profile(mode)
     state = np.empty(kernel.STATE_SIZE)
     ring = np.empty(profile.delay_samples)
-    kernel.init_state.py_func(state, ring, np.empty(0))
-    original = kernel.lookup
-    kernel.lookup = lookup.py_func
+    compiled = {name: obj for name, obj in vars(kernel).items() if isinstance(obj, Dispatcher)}
+    for name, obj in compiled.items():
+        setattr(kernel, name, obj.py_func)
     try:
-        kernel.advance.py_func(state, ring, thermal_env.spec.N_SAMPLES, gains, fuzzy_table(), profile.a, profile.b,
-                               profile.w, np.empty(0), profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0),
-                               np.empty((0, 0)))
+        kernel.init_state(state, ring, np.empty(0))
+        kernel.advance(state, ring, thermal_env.spec.N_SAMPLES, gains, fuzzy_table(), profile.a, profile.b,
+                       profile.w, np.empty(0), profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0),
+                       np.empty((0, 0)))
+        out = np.empty(len(kernel.METRIC_NAMES))
+        kernel.finalise(state, profile.segment_split, out)
     finally:
-        kernel.lookup = original
-    out = np.empty(len(kernel.METRIC_NAMES))
-    kernel.finalise.py_func(state, profile.segment_split, out)
+        for name, obj in compiled.items():
+            setattr(kernel, name, obj)
     return out[0]
 
 

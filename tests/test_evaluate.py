@@ -1,12 +1,13 @@
 """evaluate, evaluate_batch and simulate: agreement, properties and bad input."""
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from thermal_env import DEFAULT_GAINS, GAIN_NAMES, MODES, GainSet, evaluate, evaluate_batch, simulate
+from thermal_env import DEFAULT_GAINS, GAIN_NAMES, MODES, GainSet, evaluate, evaluate_batch, kernel, simulate
 from thermal_env.gains import GAIN_MAX
 
 LOWER, UPPER = GainSet.bounds()
@@ -22,7 +23,43 @@ def test_evaluate_and_batch_agree(gains, mode):
     single = evaluate(gains, mode)
     batch = evaluate_batch(np.stack([DEFAULT_GAINS.to_array(), gains]), mode)
     for name, value in single.items():
-        assert batch[name][1] == value or (np.isnan(value) and np.isnan(batch[name][1]))
+        assert_same(batch[name][1], value)
+
+
+def assert_same(a, b):
+    assert a == b or (np.isnan(a) and np.isnan(b)), (a, b)
+
+
+def test_batch_kernel_agrees_with_one_episode_at_a_time():
+    # 37 rows: two full groups of LANES episodes side by side and a part-filled one; evaluate()
+    # runs each row alone through kernel.advance, the loop that the env steps.
+    rng = np.random.default_rng(7)
+    gains = np.vstack([rng.uniform(LOWER, UPPER, (33, 8)), DEFAULT_GAINS.to_array(), np.zeros(8), UPPER,
+                       rng.uniform(0.0, GAIN_MAX, 8)])
+    assert gains.shape[0] > 2 * kernel.LANES
+    for mode in MODES:
+        batch = evaluate_batch(gains, mode)
+        for row, g in enumerate(gains):
+            for name, value in evaluate(g, mode).items():
+                assert_same(batch[name][row], value)
+    assert kernel._run_lanes.signatures, "the batch never reached the side-by-side kernel"
+
+
+@settings(max_examples=15, deadline=None)
+@given(gains=arrays(np.float64, st.tuples(st.integers(kernel.MIN_LANES, kernel.LANES), st.just(8)),
+                    elements=st.floats(0.0, GAIN_MAX)),
+       mode=st.sampled_from(MODES))
+def test_batch_kernel_agrees_for_any_accepted_gains(gains, mode):
+    batch = evaluate_batch(gains, mode)
+    for row, g in enumerate(gains):
+        for name, value in evaluate(g, mode).items():
+            assert_same(batch[name][row], value)
+
+
+def test_batch_kernel_leaves_numba_config_as_it_was():
+    before = numba.config.SLP_VECTORIZE
+    evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (kernel.LANES, 1)))
+    assert numba.config.SLP_VECTORIZE == before
 
 
 @settings(max_examples=40, deadline=None)

@@ -39,6 +39,9 @@ __all__ = [
     "fuzzy_infer",
     "fuzzy_table",
     "lookup",
+    "triangle",
+    "interpolate",
+    "divide",
 ]
 
 SET_NAMES: tuple[str, ...] = ("NB", "NM", "NS", "ZO", "PS", "PM", "PB")
@@ -180,10 +183,11 @@ _N_NODES = 6 * TABLE_NODES_PER_UNIT + 1
 def fuzzy_table() -> np.ndarray:
     """The centroid parts tabulated for :func:`lookup`, computed once per process (~0.3 s).
 
-    Returns a read-only array of shape ``(241, 241, 8)`` indexed ``[i_e, i_ec, c]``, at the
-    nodes ``-3 + i / 40``: ``c = o`` (0, 1, 2) holds a third of output *o*'s centroid
-    numerator and ``c = 4 + o`` its denominator (3 and 7 are padding, so that one node
-    fills one 64-byte cache line and the kernel's arithmetic vectorises).
+    Returns a read-only flat array of ``241 * 241 * 8`` numbers: node ``(i_e, i_ec)`` at the
+    inputs ``(-3 + i_e / 40, -3 + i_ec / 40)`` starts at ``(241 * i_e + i_ec) * 8``, and its
+    entry ``c = o`` (0, 1, 2) holds a third of output *o*'s centroid numerator and
+    ``c = 4 + o`` its denominator (3 and 7 are padding, so that one node fills one 64-byte
+    cache line).
     """
     if not _TABLE:
         nodes = np.linspace(-3.0, 3.0, _N_NODES)
@@ -192,20 +196,21 @@ def fuzzy_table() -> np.ndarray:
         table = np.ones((nodes.size * nodes.size, 8))
         table[:, 0:3] = parts[:, 0::2] / 3.0
         table[:, 4:7] = parts[:, 1::2]
-        table = table.reshape(nodes.size, nodes.size, 8)
+        table = table.reshape(-1)
         table.setflags(write=False)
         _TABLE.append(table)
     return _TABLE[0]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def lookup(table, e_n, ec_n):
-    """F at one input from :func:`fuzzy_table`; returns the tuple ``(phi_p, phi_i, phi_d)``.
+def triangle(e_n, ec_n):
+    """The mesh triangle that holds an input: its vertices' table offsets and barycentric weights.
 
-    Inputs are clipped to [-3, 3]. Each mesh cell is split into two triangles along
-    the diagonal that the kink lines of its quadrant of the unit cell follow, and the
-    numerator and denominator are interpolated linearly on the triangle that holds
-    the input (barycentric weights ``w00, w10, w01, w11``, one of them zero).
+    Inputs are clipped to [-3, 3]. Each mesh cell is split into two triangles along the
+    diagonal that the kink lines of its quadrant of the unit cell follow. Returns
+    ``(offset_a, offset_b, offset_c, weight_a, weight_b, weight_c)``; the offsets (floats
+    holding whole numbers, so that the batch kernel keeps them in its float state) point into
+    :func:`fuzzy_table`, in the order of the nodes (i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1).
     """
     x = (min(max(e_n, -3.0), 3.0) + 3.0) * TABLE_NODES_PER_UNIT
     z = (min(max(ec_n, -3.0), 3.0) + 3.0) * TABLE_NODES_PER_UNIT
@@ -214,26 +219,63 @@ def lookup(table, e_n, ec_n):
     fx = x - i
     fz = z - j
     # Parity of the half-unit strip of each input: equal parities put the cell in a quadrant
-    # whose kink runs along fx == fz, different ones along fx + fz == 1. (At x = 240 the
-    # strip index is off by one, but there fx = 1 and both triangulations agree.)
+    # whose kink runs along fx == fz ("slash"), different ones along fx + fz == 1. (At x = 240
+    # the strip index is off by one, but there fx = 1 and both triangulations agree.)
     per_half = 2.0 / TABLE_NODES_PER_UNIT
-    slash = (int(x * per_half) & 1) == (int(z * per_half) & 1)
-    # Branch-free barycentric weights of the triangle that holds (fx, fz); the trajectory
-    # crosses triangles often, and mispredicted branches cost more than a few selects.
-    w11 = min(fx, fz) if slash else max(fx + fz - 1.0, 0.0)
-    w00 = 1.0 - max(fx, fz) if slash else max(1.0 - fx - fz, 0.0)
-    w10 = fx - w11
-    w01 = fz - w11
-    # Scalar indexing only: a row view (table[i, j]) would cost a reference count per call.
-    i1 = i + 1
-    j1 = j + 1
-    num_p = w00 * table[i, j, 0] + w10 * table[i1, j, 0] + w01 * table[i, j1, 0] + w11 * table[i1, j1, 0]
-    num_i = w00 * table[i, j, 1] + w10 * table[i1, j, 1] + w01 * table[i, j1, 1] + w11 * table[i1, j1, 1]
-    num_d = w00 * table[i, j, 2] + w10 * table[i1, j, 2] + w01 * table[i, j1, 2] + w11 * table[i1, j1, 2]
-    den_p = w00 * table[i, j, 4] + w10 * table[i1, j, 4] + w01 * table[i, j1, 4] + w11 * table[i1, j1, 4]
-    den_i = w00 * table[i, j, 5] + w10 * table[i1, j, 5] + w01 * table[i, j1, 5] + w11 * table[i1, j1, 5]
-    den_d = w00 * table[i, j, 6] + w10 * table[i1, j, 6] + w01 * table[i, j1, 6] + w11 * table[i1, j1, 6]
-    # One division instead of three: divisions are the slowest instructions here.
+    slash = ((int(x * per_half) ^ int(z * per_half)) & 1) == 0
+    upper = fx + fz > 1.0
+    ge = fx >= fz
+    n00 = float((i * _N_NODES + j) * 8)
+    n10 = n00 + 8.0 * _N_NODES
+    n01 = n00 + 8.0
+    n11 = n10 + 8.0
+    # Every choice is a select, not a branch: the batch kernel vectorises this over episodes.
+    offset_a = n00 if slash or not upper else n10
+    offset_b = (n10 if ge else n01) if slash else (n01 if upper else n10)
+    offset_c = n11 if slash or upper else n01
+    s1 = fx + fz - 1.0
+    weight_a = (1.0 - fx if ge else 1.0 - fz) if slash else (fx - s1 if upper else 1.0 - fx - fz)
+    weight_b = (fx - fz if ge else fz - fx) if slash else (fz - s1 if upper else fx)
+    weight_c = (fz if ge else fx) if slash else (s1 if upper else fz)
+    return offset_a, offset_b, offset_c, weight_a, weight_b, weight_c
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def interpolate(table, offset_a, offset_b, offset_c, weight_a, weight_b, weight_c):
+    """The three numerators and three denominators, linear on the triangle of :func:`triangle`."""
+    a = np.uint64(offset_a)  # unsigned: numba then emits no negative-index wraparound
+    b = np.uint64(offset_b)
+    c = np.uint64(offset_c)
+    one, two, four, five, six = np.uint64(1), np.uint64(2), np.uint64(4), np.uint64(5), np.uint64(6)
+    # All loads before any arithmetic, which lets LLVM gather them into vectors.
+    a0, a1, a2, a4, a5, a6 = table[a], table[a + one], table[a + two], table[a + four], table[a + five], table[a + six]
+    b0, b1, b2, b4, b5, b6 = table[b], table[b + one], table[b + two], table[b + four], table[b + five], table[b + six]
+    c0, c1, c2, c4, c5, c6 = table[c], table[c + one], table[c + two], table[c + four], table[c + five], table[c + six]
+    return (
+        weight_a * a0 + weight_b * b0 + weight_c * c0,
+        weight_a * a1 + weight_b * b1 + weight_c * c1,
+        weight_a * a2 + weight_b * b2 + weight_c * c2,
+        weight_a * a4 + weight_b * b4 + weight_c * c4,
+        weight_a * a5 + weight_b * b5 + weight_c * c5,
+        weight_a * a6 + weight_b * b6 + weight_c * c6,
+    )
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def divide(num_p, num_i, num_d, den_p, den_i, den_d):
+    """The three centroids num / den, with one division instead of three (the slowest instruction)."""
     den_pi = den_p * den_i
     inv = 1.0 / (den_pi * den_d)
     return num_p * den_i * den_d * inv, num_i * den_p * den_d * inv, num_d * den_pi * inv
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def lookup(table, e_n, ec_n):
+    """F at one input from :func:`fuzzy_table`; returns the tuple ``(phi_p, phi_i, phi_d)``.
+
+    The composition :func:`triangle`, :func:`interpolate`, :func:`divide`, which the batch
+    kernel runs as three separate passes over its episodes.
+    """
+    oa, ob, oc, wa, wb, wc = triangle(e_n, ec_n)
+    n_p, n_i, n_d, d_p, d_i, d_d = interpolate(table, oa, ob, oc, wa, wb, wc)
+    return divide(n_p, n_i, n_d, d_p, d_i, d_d)

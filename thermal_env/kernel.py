@@ -1,7 +1,6 @@
-r"""The closed-loop kernel: one compiled loop behind ``evaluate``, ``evaluate_batch``
-and ``ThermalFOPDTEnv.step``, so that the three can never disagree.
+r"""The closed-loop kernel behind ``evaluate``, ``evaluate_batch`` and ``ThermalFOPDTEnv.step``.
 
-At each sample *k* the kernel (SPEC sections 1, 4 and 5)
+At each sample *k* the loop (SPEC sections 1, 4 and 5)
 
 1. takes the measured error :math:`e_k` and its rate :math:`ec_k` from the state,
 2. computes the heater command :math:`u_k` from one of three sources:
@@ -13,6 +12,14 @@ At each sample *k* the kernel (SPEC sections 1, 4 and 5)
 5. measures :math:`e_{k+1} = r - (y_{k+1} + n_{k+1})` and
    :math:`ec_{k+1} = (e_{k+1} - e_k) / T_s`.
 
+Two loops run it, both built from the same per-sample functions (``fuzzy_inputs``,
+``triangle``, ``interpolate``, ``phi_from_parts``, ``fuzzy_pid``, ``add_costs``,
+``track_step``, ``track_disturbance``), operation for operation, so that they agree to
+the last bit (the tests check it): :func:`advance` steps one episode (the env,
+``simulate``, the floors) and :func:`run_batch` runs LANES episodes side by side, the
+layout in which LLVM vectorises the arithmetic over episodes (``evaluate`` and
+``evaluate_batch``).
+
 The fuzzy engine's interface is single precision: it reads ``float32(e_k)`` and
 ``float32(ec_k)`` and its outputs are rounded to ``float32``, exactly what a policy
 sees and sends through the env's float32 spaces. That is why a rollout of
@@ -22,10 +29,12 @@ the rounding moves F by about 1e-7, far inside SPEC's 2e-3 tolerance on F.
 
 from __future__ import annotations
 
+import contextlib
+
 import numba
 import numpy as np
 
-from .fuzzy import lookup
+from .fuzzy import divide, interpolate, triangle
 from .spec import BAND_FRACTION, GAMMA, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C, U_MAX, U_MIN
 
 SOURCE_FUZZY = 0
@@ -62,6 +71,70 @@ TRAJ_NAMES: tuple[str, ...] = ("y", "u", "e", "kp", "ki", "kd")
 _TS = SAMPLE_TIME_S
 _R = SETPOINT_C
 _BAND = BAND_FRACTION * SETPOINT_C
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def fuzzy_inputs(e, ec, ke, kec):
+    """The fuzzy engine's inputs e_n = Ke float32(e) and ec_n = Kec float32(ec)."""
+    return ke * np.float64(np.float32(e)), kec * np.float64(np.float32(ec))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def fuzzy_phi(table, e, ec, ke, kec):
+    """The fuzzy engine's corrections at (e, ec): float32 in, F (SPEC section 3), float32 out."""
+    e_n, ec_n = fuzzy_inputs(e, ec, ke, kec)
+    oa, ob, oc, wa, wb, wc = triangle(e_n, ec_n)
+    n_p, n_i, n_d, d_p, d_i, d_d = interpolate(table, oa, ob, oc, wa, wb, wc)
+    return phi_from_parts(n_p, n_i, n_d, d_p, d_i, d_d)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def phi_from_parts(n_p, n_i, n_d, d_p, d_i, d_d):
+    """F from the interpolated centroid parts, rounded to float32 like a policy's action."""
+    phi_p, phi_i, phi_d = divide(n_p, n_i, n_d, d_p, d_i, d_d)
+    return np.float64(np.float32(phi_p)), np.float64(np.float32(phi_i)), np.float64(np.float32(phi_d))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def fuzzy_pid(kp0, ki0, kd0, kup, kui, kud, phi_p, phi_i, phi_d, e, ec, integral):
+    """The self-tuning PID law of SPEC section 4; returns ``(u, integral, kp, ki, kd)``.
+
+    Written with selects only, so that the batch kernel vectorises it over episodes.
+    """
+    kp = max(0.0, kp0 + kup * phi_p)
+    ki = max(0.0, ki0 + kui * phi_i)
+    kd = max(0.0, kd0 + kud * phi_d)
+    integral_try = integral + e * _TS
+    raw = kp * e + ki * integral_try + kd * ec
+    # conditional integration: freeze I while the actuator saturates and e pushes further
+    freeze = ((raw > U_MAX) & (e > 0.0)) | ((raw < U_MIN) & (e < 0.0))
+    frozen = kp * e + ki * integral + kd * ec
+    u = min(max(frozen if freeze else raw, U_MIN), U_MAX)
+    return u, (integral if freeze else integral_try), kp, ki, kd
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def add_costs(itae, iae, ise, isu, t, true_e, u):
+    """Sample k's terms of the integrals of SPEC section 5 (rectangle rule, weight Ts)."""
+    abs_e = abs(true_e)
+    return itae + t * abs_e * _TS, iae + abs_e * _TS, ise + true_e * true_e * _TS, isu + u * u * _TS
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def track_step(y_max, last_out, first_10, first_90, k, y, true_e):
+    """Peak, last sample outside the band, first samples at 10 % and 90 % of r (step segment)."""
+    y_max = y if y > y_max else y_max
+    last_out = k if abs(true_e) > _BAND else last_out
+    first_10 = k if (first_10 < 0) & (y >= 0.1 * _R) else first_10
+    first_90 = k if (first_90 < 0) & (y >= 0.9 * _R) else first_90
+    return y_max, last_out, first_10, first_90
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def track_disturbance(peak_dev, last_out, k, true_e):
+    """Largest deviation and last sample outside the band (disturbance segment)."""
+    abs_e = abs(true_e)
+    return (abs_e if abs_e > peak_dev else peak_dev), (k if abs_e > _BAND else last_out)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -140,47 +213,17 @@ def advance(state, ring, n_steps, gains, table, a, b, w, noise, split, source, e
             integral += e * _TS
         else:
             if source == SOURCE_FUZZY:
-                e32 = np.float64(np.float32(e))
-                ec32 = np.float64(np.float32(ec))
-                phi_p, phi_i, phi_d = lookup(table, ke * e32, kec * ec32)
-                phi_p = np.float64(np.float32(phi_p))
-                phi_i = np.float64(np.float32(phi_i))
-                phi_d = np.float64(np.float32(phi_d))
+                phi_p, phi_i, phi_d = fuzzy_phi(table, e, ec, ke, kec)
             else:
                 phi_p, phi_i, phi_d = external[0], external[1], external[2]
-            kp = max(0.0, kp0 + kup * phi_p)
-            ki = max(0.0, ki0 + kui * phi_i)
-            kd = max(0.0, kd0 + kud * phi_d)
-            integral_try = integral + e * _TS
-            raw = kp * e + ki * integral_try + kd * ec
-            if (raw > U_MAX and e > 0.0) or (raw < U_MIN and e < 0.0):
-                # conditional integration: freeze I while the actuator saturates and e pushes further
-                raw = kp * e + ki * integral + kd * ec
-            else:
-                integral = integral_try
-            u = min(max(raw, U_MIN), U_MAX)
+            u, integral, kp, ki, kd = fuzzy_pid(kp0, ki0, kd0, kup, kui, kud, phi_p, phi_i, phi_d, e, ec, integral)
 
         true_e = _R - y
-        abs_e = abs(true_e)
-        t = k * _TS
-        itae += t * abs_e * _TS
-        iae += abs_e * _TS
-        ise += true_e * true_e * _TS
-        isu += u * u * _TS
+        itae, iae, ise, isu = add_costs(itae, iae, ise, isu, k * _TS, true_e, u)
         if k < split:
-            if y > y_max:
-                y_max = y
-            if abs_e > _BAND:
-                last_out_step = k
-            if first_10 < 0 and y >= 0.1 * _R:
-                first_10 = k
-            if first_90 < 0 and y >= 0.9 * _R:
-                first_90 = k
+            y_max, last_out_step, first_10, first_90 = track_step(y_max, last_out_step, first_10, first_90, k, y, true_e)
         else:
-            if abs_e > peak_dev:
-                peak_dev = abs_e
-            if abs_e > _BAND:
-                last_out_dist = k
+            peak_dev, last_out_dist = track_disturbance(peak_dev, last_out_dist, k, true_e)
         if recording:
             record[0, k] = y
             record[1, k] = u
@@ -257,15 +300,215 @@ def finalise(state, split, out):
         out[9] = np.nan
 
 
+# Larger than any delay line (at most N_SAMPLES long), a power of two minus one.
+_SLOT_MASK = 16383
+#: Episodes that the batch kernel runs side by side (a multiple of 4, one AVX2 vector).
+LANES = 16
+# Rows of the batch kernel's state, one entry per lane each: rows 0-7 the gains Kp0 ... Kud,
+# then the loop state, the metrics, and the scratch that carries the fuzzy lookup from one
+# pass to the next.
+(_Y, _E, _E_PREV, _EC, _INTEGRAL, _V, _ITAE, _IAE, _ISE, _ISU, _Y_MAX, _LAST_OUT_STEP, _FIRST_10, _FIRST_90,
+ _PEAK_DEV, _LAST_OUT_DIST, _OFFSET_A, _OFFSET_B, _OFFSET_C, _WEIGHT_A, _WEIGHT_B, _WEIGHT_C,
+ _NUM_P, _NUM_I, _NUM_D, _DEN_P, _DEN_I, _DEN_D, _ROWS) = range(8, 8 + 29)
+
+
 @numba.njit(cache=True, error_model="numpy")
-def run_batch(gains, table, a, b, w, delay, split, out):
-    """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, 10)."""
+def _run_lanes(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
+    """Full fuzzy-PID episodes for the rows ``first ... first + n_lanes - 1`` of ``gains``, side by side.
+
+    The same arithmetic as :func:`advance`, operation for operation, so the results are
+    identical to the last bit; only the order of the work differs. Each sample runs in
+    passes over the LANES episodes: the fuzzy triangles (vectorised), the table loads
+    (scalar loads, which LLVM's SLP vectoriser packs into vectors), the settling trackers
+    and the PID law, the costs and the plant (vectorised). ``lanes`` is scratch for the
+    state, (_ROWS + delay) x LANES numbers: one row per quantity with the episodes side by
+    side, then the delay line. Lanes beyond ``n_lanes`` repeat the last episode and are
+    not written out.
+    """
+    L = LANES
+    S = lanes
+    S[:] = 0.0
+    for lane in range(L):
+        src = first + min(lane, n_lanes - 1)
+        for p in range(8):
+            S[p * L + lane] = gains[src, p]
+        S[_E * L + lane] = _R
+        S[_E_PREV * L + lane] = _R  # e_{-1} = e_0: no derivative kick
+        S[_Y_MAX * L + lane] = -np.inf
+        S[_LAST_OUT_STEP * L + lane] = -1.0
+        S[_FIRST_10 * L + lane] = -1.0
+        S[_FIRST_90 * L + lane] = -1.0
+        S[_LAST_OUT_DIST * L + lane] = -1.0
+    ring = _ROWS * L
+    pos = 0
+    written = -1  # the delay-line slot whose value the next pass writes (see below)
+    for k in range(N_SAMPLES):
+        t = k * _TS
+        kf = float(k)
+        ak = a[k]
+        bk = b[k]
+        wk = w[k]
+        pre = k < split
+        # Pass 1: the triangle of the fuzzy table that holds each episode's (e, ec).
+        for lane in range(L):
+            e = S[_E * L + lane]
+            ec = (e - S[_E_PREV * L + lane]) / _TS
+            S[_EC * L + lane] = ec
+            e_n, ec_n = fuzzy_inputs(e, ec, S[3 * L + lane], S[4 * L + lane])
+            oa, ob, oc, wa, wb, wc = triangle(e_n, ec_n)
+            S[_OFFSET_A * L + lane] = oa
+            S[_OFFSET_B * L + lane] = ob
+            S[_OFFSET_C * L + lane] = oc
+            S[_WEIGHT_A * L + lane] = wa
+            S[_WEIGHT_B * L + lane] = wb
+            S[_WEIGHT_C * L + lane] = wc
+        # The delay line gets the previous sample's v here, not in pass 3: a store through a
+        # computed index there would stop LLVM from vectorising pass 3.
+        if written >= 0:
+            for lane in range(L):
+                S[ring + (written & _SLOT_MASK) * L + lane] = S[_V * L + lane]
+        # Pass 2: the table loads, four episodes at a time so that each store fills a vector.
+        for g in range(0, L, 4):
+            p0 = _lane_parts(table, S, g)
+            p1 = _lane_parts(table, S, g + 1)
+            p2 = _lane_parts(table, S, g + 2)
+            p3 = _lane_parts(table, S, g + 3)
+            S[_NUM_P * L + g], S[_NUM_P * L + g + 1], S[_NUM_P * L + g + 2], S[_NUM_P * L + g + 3] = p0[0], p1[0], p2[0], p3[0]
+            S[_NUM_I * L + g], S[_NUM_I * L + g + 1], S[_NUM_I * L + g + 2], S[_NUM_I * L + g + 3] = p0[1], p1[1], p2[1], p3[1]
+            S[_NUM_D * L + g], S[_NUM_D * L + g + 1], S[_NUM_D * L + g + 2], S[_NUM_D * L + g + 3] = p0[2], p1[2], p2[2], p3[2]
+            S[_DEN_P * L + g], S[_DEN_P * L + g + 1], S[_DEN_P * L + g + 2], S[_DEN_P * L + g + 3] = p0[3], p1[3], p2[3], p3[3]
+            S[_DEN_I * L + g], S[_DEN_I * L + g + 1], S[_DEN_I * L + g + 2], S[_DEN_I * L + g + 3] = p0[4], p1[4], p2[4], p3[4]
+            S[_DEN_D * L + g], S[_DEN_D * L + g + 1], S[_DEN_D * L + g + 2], S[_DEN_D * L + g + 3] = p0[5], p1[5], p2[5], p3[5]
+        # The settling and peak trackers, in their own loop: a branch inside the next one
+        # would keep it from being vectorised.
+        if pre:
+            for lane in range(L):
+                y = S[_Y * L + lane]
+                y_max, last_out, first_10, first_90 = track_step(
+                    S[_Y_MAX * L + lane], S[_LAST_OUT_STEP * L + lane], S[_FIRST_10 * L + lane],
+                    S[_FIRST_90 * L + lane], kf, y, _R - y,
+                )
+                S[_Y_MAX * L + lane] = y_max
+                S[_LAST_OUT_STEP * L + lane] = last_out
+                S[_FIRST_10 * L + lane] = first_10
+                S[_FIRST_90 * L + lane] = first_90
+        else:
+            for lane in range(L):
+                peak_dev, last_out = track_disturbance(
+                    S[_PEAK_DEV * L + lane], S[_LAST_OUT_DIST * L + lane], kf, _R - S[_Y * L + lane]
+                )
+                S[_PEAK_DEV * L + lane] = peak_dev
+                S[_LAST_OUT_DIST * L + lane] = last_out
+        # Pass 3: F, the PID law, the costs and the plant (SPEC sections 1, 4 and 5).
+        # (pos & _SLOT_MASK == pos; the mask tells LLVM that the index is not negative.)
+        slot = ring + (pos & _SLOT_MASK) * L
+        for lane in range(L):
+            delayed = S[slot + lane]
+            e = S[_E * L + lane]
+            ec = S[_EC * L + lane]
+            y = S[_Y * L + lane]
+            phi_p, phi_i, phi_d = phi_from_parts(
+                S[_NUM_P * L + lane], S[_NUM_I * L + lane], S[_NUM_D * L + lane],
+                S[_DEN_P * L + lane], S[_DEN_I * L + lane], S[_DEN_D * L + lane],
+            )
+            u, integral, _, _, _ = fuzzy_pid(
+                S[lane], S[L + lane], S[2 * L + lane], S[5 * L + lane], S[6 * L + lane], S[7 * L + lane],
+                phi_p, phi_i, phi_d, e, ec, S[_INTEGRAL * L + lane],
+            )
+            S[_INTEGRAL * L + lane] = integral
+            true_e = _R - y
+            itae, iae, ise, isu = add_costs(
+                S[_ITAE * L + lane], S[_IAE * L + lane], S[_ISE * L + lane], S[_ISU * L + lane], t, true_e, u
+            )
+            S[_ITAE * L + lane] = itae
+            S[_IAE * L + lane] = iae
+            S[_ISE * L + lane] = ise
+            S[_ISU * L + lane] = isu
+            S[_V * L + lane] = u + wk
+            y_next = ak * y + bk * delayed
+            S[_Y * L + lane] = y_next
+            S[_E_PREV * L + lane] = e
+            S[_E * L + lane] = _R - y_next
+        written = pos
+        pos += 1
+        if pos == delay:
+            pos = 0
+    state = np.zeros(STATE_SIZE)
+    for lane in range(n_lanes):
+        state[S_ITAE] = S[_ITAE * L + lane]
+        state[S_IAE] = S[_IAE * L + lane]
+        state[S_ISE] = S[_ISE * L + lane]
+        state[S_ISU] = S[_ISU * L + lane]
+        state[S_Y_MAX] = S[_Y_MAX * L + lane]
+        state[S_LAST_OUT_STEP] = S[_LAST_OUT_STEP * L + lane]
+        state[S_FIRST_10] = S[_FIRST_10 * L + lane]
+        state[S_FIRST_90] = S[_FIRST_90 * L + lane]
+        state[S_PEAK_DEV] = S[_PEAK_DEV * L + lane]
+        state[S_LAST_OUT_DIST] = S[_LAST_OUT_DIST * L + lane]
+        finalise(state, split, out[first + lane])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _lane_parts(table, S, lane):
+    L = LANES
+    return interpolate(
+        table, S[_OFFSET_A * L + lane], S[_OFFSET_B * L + lane], S[_OFFSET_C * L + lane],
+        S[_WEIGHT_A * L + lane], S[_WEIGHT_B * L + lane], S[_WEIGHT_C * L + lane],
+    )
+
+
+#: Below this many episodes in a group, the batch runs them one by one through :func:`advance`:
+#: a group costs LANES lanes however few are used, and one episode in :func:`advance` about
+#: as much as three lanes.
+MIN_LANES = 5
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out):
     state = np.empty(STATE_SIZE)
     ring = np.empty(delay)
     no_noise = np.empty(0)
-    no_external = np.empty(0)
-    no_record = np.empty((0, 0))
-    for n in range(gains.shape[0]):
+    for row in range(first, first + count):
         init_state(state, ring, no_noise)
-        advance(state, ring, N_SAMPLES, gains[n], table, a, b, w, no_noise, split, SOURCE_FUZZY, no_external, no_record)
-        finalise(state, split, out[n])
+        advance(state, ring, N_SAMPLES, gains[row], table, a, b, w, no_noise, split, SOURCE_FUZZY, no_noise,
+                np.empty((0, 0)))
+        finalise(state, split, out[row])
+
+
+@contextlib.contextmanager
+def _slp_vectorizer():
+    """Switch on LLVM's SLP vectoriser for the numba compilations inside the block.
+
+    numba leaves it off unless ``NUMBA_SLP_VECTORIZE`` is set. :func:`_run_lanes` needs it to
+    build vectors from pass 2's table loads (about 12 % faster); :func:`advance` is better
+    without it. It changes no result: without fast-math flags, LLVM vectorises IEEE
+    operations one for one.
+    """
+    before = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = before
+
+
+def run_batch(gains, table, a, b, w, delay, split, out) -> None:
+    """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, 10).
+
+    Groups of LANES episodes run side by side in :func:`_run_lanes`, a last group of fewer
+    than MIN_LANES one by one through :func:`advance`; both give the same numbers to the
+    last bit.
+    """
+    n = gains.shape[0]
+    lanes = np.empty((_ROWS + delay) * LANES)
+    first = 0
+    while first < n:
+        count = min(LANES, n - first)
+        if count < MIN_LANES or not 0 < delay <= N_SAMPLES:
+            _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out)
+        elif not _run_lanes.signatures:  # the first call compiles it (or loads it from numba's cache)
+            with _slp_vectorizer():
+                _run_lanes(gains, first, count, table, a, b, w, delay, split, lanes, out)
+        else:
+            _run_lanes(gains, first, count, table, a, b, w, delay, split, lanes, out)
+        first += count
