@@ -82,5 +82,5 @@ def test_table_agrees_with_definition():
 
 def test_table_is_exact_at_nodes():
     table = fuzzy_table()
-    for e_n, ec_n in [(-3.0, -3.0), (0.0, 0.0), (1.025, -2.5), (3.0, 3.0)]:
+    for e_n, ec_n in [(-3.0, -3.0), (0.0, 0.0), (1.03125, -2.5), (3.0, 3.0)]:
         np.testing.assert_allclose(lookup(table, e_n, ec_n), fuzzy_infer(e_n, ec_n), atol=1e-12)

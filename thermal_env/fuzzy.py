@@ -8,11 +8,12 @@ Two implementations of one definition:
   :math:`\sum_x x\,\mu(x) / \sum_x \mu(x)` over the 601-point grid
   ``x = -3, -2.99, ..., 3``, divided by 3.
 * :func:`fuzzy_table` tabulates the centroid's numerator and denominator on a
-  mesh of step 0.025, and :func:`lookup` interpolates both linearly on a
+  mesh of step 1/32, and :func:`lookup` interpolates both linearly on a
   triangulation whose edges follow the lines where F has kinks, then divides.
   This is what the closed-loop kernel runs at every sample; its deviation from
   the definition stays below ``TABLE_MAX_ERROR`` (the test suite checks it on
-  random inputs; the worst seen is 4.3e-4, against the 2e-3 that SPEC allows).
+  random inputs; the worst found, by a fine search around the worst of 2 million
+  random inputs, is 6.9e-4, against the 2e-3 that SPEC allows).
 
 Why this table. Inside a unit cell of the input plane only two sets of each
 input fire, and the order of their four degrees ``(1 - fx, fx, 1 - fz, fz)``
@@ -88,8 +89,11 @@ RULES.setflags(write=False)
 OUTPUT_GRID = np.linspace(-3.0, 3.0, 601)
 OUTPUT_GRID.setflags(write=False)
 
-#: Mesh nodes per unit of input (step 0.025): 241 x 241 nodes on [-3, 3]^2.
-TABLE_NODES_PER_UNIT = 40
+#: Mesh nodes per unit of input (step 1/32): 193 x 193 nodes on [-3, 3]^2. The step is the
+#: coarsest even one (the triangulation needs a node on every half unit) whose table,
+#: 1.8 MB, fits a 2 MB L2 cache; at 1/40 (2.8 MB) the kernel is about 13 % slower and the
+#: worst deviation from the definition 5.1e-4 instead of 6.9e-4.
+TABLE_NODES_PER_UNIT = 32
 #: Bound on ``abs(lookup - fuzzy_infer)`` that the test suite enforces.
 TABLE_MAX_ERROR = 1e-3
 
@@ -178,24 +182,24 @@ def fuzzy_infer(e_n, ec_n) -> np.ndarray:
 
 _TABLE: list[np.ndarray] = []
 _N_NODES = 6 * TABLE_NODES_PER_UNIT + 1
+_PARTS = 6  # numbers per node: three numerators, three denominators
 
 
 def fuzzy_table() -> np.ndarray:
-    """The centroid parts tabulated for :func:`lookup`, computed once per process (~0.3 s).
+    """The centroid parts tabulated for :func:`lookup`, computed once per process (~0.2 s).
 
-    Returns a read-only flat array of ``241 * 241 * 8`` numbers: node ``(i_e, i_ec)`` at the
-    inputs ``(-3 + i_e / 40, -3 + i_ec / 40)`` starts at ``(241 * i_e + i_ec) * 8``, and its
-    entry ``c = o`` (0, 1, 2) holds a third of output *o*'s centroid numerator and
-    ``c = 4 + o`` its denominator (3 and 7 are padding, so that one node fills one 64-byte
-    cache line).
+    Returns a read-only flat array of ``193 * 193 * 6`` numbers: node ``(i_e, i_ec)`` at the
+    inputs ``(-3 + i_e / 32, -3 + i_ec / 32)`` starts at ``(193 * i_e + i_ec) * 6``; its
+    entry ``o`` (0, 1, 2) holds a third of output *o*'s centroid numerator and ``3 + o``
+    its denominator.
     """
     if not _TABLE:
         nodes = np.linspace(-3.0, 3.0, _N_NODES)
         grid_e, grid_ec = np.meshgrid(nodes, nodes, indexing="ij")
         parts = _parts_many(grid_e.ravel(), grid_ec.ravel(), RULES, OUTPUT_GRID)
-        table = np.ones((nodes.size * nodes.size, 8))
+        table = np.empty((nodes.size * nodes.size, _PARTS))
         table[:, 0:3] = parts[:, 0::2] / 3.0
-        table[:, 4:7] = parts[:, 1::2]
+        table[:, 3:6] = parts[:, 1::2]
         table = table.reshape(-1)
         table.setflags(write=False)
         _TABLE.append(table)
@@ -219,16 +223,16 @@ def triangle(e_n, ec_n):
     fx = x - i
     fz = z - j
     # Parity of the half-unit strip of each input: equal parities put the cell in a quadrant
-    # whose kink runs along fx == fz ("slash"), different ones along fx + fz == 1. (At x = 240
+    # whose kink runs along fx == fz ("slash"), different ones along fx + fz == 1. (At x = 192
     # the strip index is off by one, but there fx = 1 and both triangulations agree.)
     per_half = 2.0 / TABLE_NODES_PER_UNIT
     slash = ((int(x * per_half) ^ int(z * per_half)) & 1) == 0
     upper = fx + fz > 1.0
     ge = fx >= fz
-    n00 = float((i * _N_NODES + j) * 8)
-    n10 = n00 + 8.0 * _N_NODES
-    n01 = n00 + 8.0
-    n11 = n10 + 8.0
+    n00 = float((i * _N_NODES + j) * _PARTS)
+    n10 = n00 + float(_PARTS * _N_NODES)
+    n01 = n00 + float(_PARTS)
+    n11 = n10 + float(_PARTS)
     # Every choice is a select, not a branch: the batch kernel vectorises this over episodes.
     offset_a = n00 if slash or not upper else n10
     offset_b = (n10 if ge else n01) if slash else (n01 if upper else n10)
@@ -246,18 +250,18 @@ def interpolate(table, offset_a, offset_b, offset_c, weight_a, weight_b, weight_
     a = np.uint64(offset_a)  # unsigned: numba then emits no negative-index wraparound
     b = np.uint64(offset_b)
     c = np.uint64(offset_c)
-    one, two, four, five, six = np.uint64(1), np.uint64(2), np.uint64(4), np.uint64(5), np.uint64(6)
+    one, two, three, four, five = np.uint64(1), np.uint64(2), np.uint64(3), np.uint64(4), np.uint64(5)
     # All loads before any arithmetic, which lets LLVM gather them into vectors.
-    a0, a1, a2, a4, a5, a6 = table[a], table[a + one], table[a + two], table[a + four], table[a + five], table[a + six]
-    b0, b1, b2, b4, b5, b6 = table[b], table[b + one], table[b + two], table[b + four], table[b + five], table[b + six]
-    c0, c1, c2, c4, c5, c6 = table[c], table[c + one], table[c + two], table[c + four], table[c + five], table[c + six]
+    a0, a1, a2, a3, a4, a5 = table[a], table[a + one], table[a + two], table[a + three], table[a + four], table[a + five]
+    b0, b1, b2, b3, b4, b5 = table[b], table[b + one], table[b + two], table[b + three], table[b + four], table[b + five]
+    c0, c1, c2, c3, c4, c5 = table[c], table[c + one], table[c + two], table[c + three], table[c + four], table[c + five]
     return (
         weight_a * a0 + weight_b * b0 + weight_c * c0,
         weight_a * a1 + weight_b * b1 + weight_c * c1,
         weight_a * a2 + weight_b * b2 + weight_c * c2,
+        weight_a * a3 + weight_b * b3 + weight_c * c3,
         weight_a * a4 + weight_b * b4 + weight_c * c4,
         weight_a * a5 + weight_b * b5 + weight_c * c5,
-        weight_a * a6 + weight_b * b6 + weight_c * c6,
     )
 
 
