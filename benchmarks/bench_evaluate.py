@@ -18,7 +18,8 @@ from thermal_env.evaluate import _profile
 from thermal_env.fuzzy import fuzzy_table
 
 
-def best_of(fn, repeats: int = 5) -> float:
+def best_of(fn, repeats: int = 15) -> float:
+    # the best of many: on a shared machine the other tenants only ever make a run slower
     best = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
@@ -70,7 +71,7 @@ def main() -> None:
     print(f"ratio:          {eps * py_seconds:,.0f}x")
 
     budget = np.random.default_rng(1).uniform(lower, upper, (600, 8))
-    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 3):.3f} s")
+    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 7):.3f} s")
 
     def steps(env, action, n=20_000):
         env.reset(seed=0)
