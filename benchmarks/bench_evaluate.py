@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
+import optimizers
 import thermal_env
 from thermal_env import GainSet, evaluate_batch, kernel
 from thermal_env.evaluate import _profile
@@ -53,6 +54,11 @@ def plain_python_episode(gains: np.ndarray, mode: str = "nominal") -> float:
     return out[0]
 
 
+def pso_run(seed: int) -> float:
+    pso = optimizers.get("pso")(GainSet.bounds(), seed=seed, popsize=20)
+    return pso.minimize(lambda X: evaluate_batch(X)["cost"], 600).fun
+
+
 def main() -> None:
     lower, upper = GainSet.bounds()
     batch = np.random.default_rng(0).uniform(lower, upper, (200, 8))
@@ -71,18 +77,18 @@ def main() -> None:
     print(f"ratio:          {eps * py_seconds:,.0f}x")
 
     budget = np.random.default_rng(1).uniform(lower, upper, (600, 8))
-    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 7):.3f} s")
+    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 7):.3f} s as one batch; "
+          f"{best_of(lambda: pso_run(0), 7):.3f} s as a PSO run (30 batches of 20, the paper's swarm)")
 
     def steps(env, action, n=20_000):
-        env.reset(seed=0)
-        start = time.perf_counter()
-        done = 0
-        while done < n:
-            _, _, term, trunc, _ = env.step(action)
-            done += 1
-            if term or trunc:
-                env.reset()
-        return n / (time.perf_counter() - start)
+        def run():
+            env.reset(seed=0)
+            for _ in range(n):
+                _, _, term, trunc, _ = env.step(action)
+                if term or trunc:
+                    env.reset()
+
+        return n / best_of(run, 3)
 
     ours = steps(gym.make("ThermalFOPDT-v0"), np.zeros(3, dtype=np.float32))
     cart = steps(gym.make("CartPole-v1"), 0)

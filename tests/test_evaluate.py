@@ -30,24 +30,35 @@ def assert_same(a, b):
     assert a == b or (np.isnan(a) and np.isnan(b)), (a, b)
 
 
+def test_batch_groups_cover_every_episode_once():
+    for n in range(1, 70):
+        groups = kernel.split_batch(n)
+        assert sum(count for _, count in groups) == n
+        assert all(0 < count <= width and width in (1, *kernel.LANE_WIDTHS) for width, count in groups)
+        assert sum(width == 1 for width, _ in groups) <= 1
+    assert kernel.split_batch(20) == [(16, 16), (4, 4)]  # the paper's swarm of 20
+
+
 def test_batch_kernel_agrees_with_one_episode_at_a_time():
-    # 37 rows: two full groups of LANES episodes side by side and a part-filled one; evaluate()
-    # runs each row alone through kernel.advance, the loop that the env steps.
+    # Batch sizes that reach every lane width, part-filled groups and the single-episode path;
+    # evaluate() runs each row alone through kernel.advance, the loop that the env steps.
     rng = np.random.default_rng(7)
-    gains = np.vstack([rng.uniform(LOWER, UPPER, (33, 8)), DEFAULT_GAINS.to_array(), np.zeros(8), UPPER,
-                       rng.uniform(0.0, GAIN_MAX, 8)])
-    assert gains.shape[0] > 2 * kernel.LANES
-    for mode in MODES:
-        batch = evaluate_batch(gains, mode)
-        for row, g in enumerate(gains):
-            for name, value in evaluate(g, mode).items():
-                assert_same(batch[name][row], value)
-    assert kernel._run_lanes.signatures, "the batch never reached the side-by-side kernel"
+    pool = np.vstack([rng.uniform(LOWER, UPPER, (33, 8)), DEFAULT_GAINS.to_array(), np.zeros(8), UPPER,
+                      rng.uniform(0.0, GAIN_MAX, 8)])
+    single = {mode: [evaluate(g, mode) for g in pool] for mode in MODES}
+    widths = set()
+    for n in (3, 12, 25, 37):
+        widths.update(width for width, _ in kernel.split_batch(n))
+        for mode in MODES:
+            batch = evaluate_batch(pool[:n], mode)
+            for row in range(n):
+                for name, value in single[mode][row].items():
+                    assert_same(batch[name][row], value)
+    assert widths == {1, *kernel.LANE_WIDTHS}
 
 
 @settings(max_examples=15, deadline=None)
-@given(gains=arrays(np.float64, st.tuples(st.integers(kernel.MIN_LANES, kernel.LANES), st.just(8)),
-                    elements=st.floats(0.0, GAIN_MAX)),
+@given(gains=arrays(np.float64, st.tuples(st.integers(2, 20), st.just(8)), elements=st.floats(0.0, GAIN_MAX)),
        mode=st.sampled_from(MODES))
 def test_batch_kernel_agrees_for_any_accepted_gains(gains, mode):
     batch = evaluate_batch(gains, mode)
@@ -58,7 +69,7 @@ def test_batch_kernel_agrees_for_any_accepted_gains(gains, mode):
 
 def test_batch_kernel_leaves_numba_config_as_it_was():
     before = numba.config.SLP_VECTORIZE
-    evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (kernel.LANES, 1)))
+    evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (kernel.LANE_WIDTHS[0], 1)))
     assert numba.config.SLP_VECTORIZE == before
 
 

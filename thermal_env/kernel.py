@@ -16,7 +16,7 @@ Two loops run it, both built from the same per-sample functions (``fuzzy_inputs`
 ``triangle``, ``interpolate``, ``phi_from_parts``, ``fuzzy_pid``, ``add_costs``,
 ``track_step``, ``track_disturbance``), operation for operation, so that they agree to
 the last bit (the tests check it): :func:`advance` steps one episode (the env,
-``simulate``, the floors) and :func:`run_batch` runs LANES episodes side by side, the
+``simulate``, the floors) and :func:`run_batch` runs 16, 8 or 4 episodes side by side, the
 layout in which LLVM vectorises the arithmetic over episodes (``evaluate`` and
 ``evaluate_batch``).
 
@@ -302,8 +302,12 @@ def finalise(state, split, out):
 
 # Larger than any delay line (at most N_SAMPLES long), a power of two minus one.
 _SLOT_MASK = 16383
-#: Episodes that the batch kernel runs side by side (a multiple of 4, one AVX2 vector).
-LANES = 16
+#: The numbers of episodes that the batch kernel runs side by side (multiples of 4, one AVX2
+#: vector of float64); ``run_batch`` splits a batch into groups of these sizes.
+LANE_WIDTHS = (16, 8, 4)
+_MAX_LANES = LANE_WIDTHS[0]
+# (width, more than): groups of a width while more than that many episodes are left
+_SPLIT_RULE = ((16, 12), (8, 4), (4, 1))
 # Rows of the batch kernel's state, one entry per lane each: rows 0-7 the gains Kp0 ... Kud,
 # then the loop state, the metrics, and the scratch that carries the fuzzy lookup from one
 # pass to the next.
@@ -312,20 +316,19 @@ LANES = 16
  _NUM_P, _NUM_I, _NUM_D, _DEN_P, _DEN_I, _DEN_D, _ROWS) = range(8, 8 + 29)
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _run_lanes(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
-    """Full fuzzy-PID episodes for the rows ``first ... first + n_lanes - 1`` of ``gains``, side by side.
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _lanes(L, gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
+    """Full fuzzy-PID episodes for the rows ``first ... first + n_lanes - 1`` of ``gains``, L side by side.
 
     The same arithmetic as :func:`advance`, operation for operation, so the results are
     identical to the last bit; only the order of the work differs. Each sample runs in
-    passes over the LANES episodes: the fuzzy triangles (vectorised), the table loads
+    passes over the L episodes: the fuzzy triangles (vectorised), the table loads
     (scalar loads, which LLVM's SLP vectoriser packs into vectors), the settling trackers
     and the PID law, the costs and the plant (vectorised). ``lanes`` is scratch for the
-    state, (_ROWS + delay) x LANES numbers: one row per quantity with the episodes side by
-    side, then the delay line. Lanes beyond ``n_lanes`` repeat the last episode and are
-    not written out.
+    state, at least (_ROWS + delay) x L numbers: one row per quantity with the episodes side
+    by side, then the delay line. Lanes beyond ``n_lanes`` repeat the last episode and are
+    not written out. Inlined into one function per width, so that LLVM sees L as a constant.
     """
-    L = LANES
     S = lanes
     S[:] = 0.0
     for lane in range(L):
@@ -369,10 +372,10 @@ def _run_lanes(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
                 S[ring + (written & _SLOT_MASK) * L + lane] = S[_V * L + lane]
         # Pass 2: the table loads, four episodes at a time so that each store fills a vector.
         for g in range(0, L, 4):
-            p0 = _lane_parts(table, S, g)
-            p1 = _lane_parts(table, S, g + 1)
-            p2 = _lane_parts(table, S, g + 2)
-            p3 = _lane_parts(table, S, g + 3)
+            p0 = _lane_parts(table, S, L, g)
+            p1 = _lane_parts(table, S, L, g + 1)
+            p2 = _lane_parts(table, S, L, g + 2)
+            p3 = _lane_parts(table, S, L, g + 3)
             S[_NUM_P * L + g], S[_NUM_P * L + g + 1], S[_NUM_P * L + g + 2], S[_NUM_P * L + g + 3] = p0[0], p1[0], p2[0], p3[0]
             S[_NUM_I * L + g], S[_NUM_I * L + g + 1], S[_NUM_I * L + g + 2], S[_NUM_I * L + g + 3] = p0[1], p1[1], p2[1], p3[1]
             S[_NUM_D * L + g], S[_NUM_D * L + g + 1], S[_NUM_D * L + g + 2], S[_NUM_D * L + g + 3] = p0[2], p1[2], p2[2], p3[2]
@@ -449,18 +452,49 @@ def _run_lanes(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _lane_parts(table, S, lane):
-    L = LANES
+def _lane_parts(table, S, L, lane):
     return interpolate(
         table, S[_OFFSET_A * L + lane], S[_OFFSET_B * L + lane], S[_OFFSET_C * L + lane],
         S[_WEIGHT_A * L + lane], S[_WEIGHT_B * L + lane], S[_WEIGHT_C * L + lane],
     )
 
 
-#: Below this many episodes in a group, the batch runs them one by one through :func:`advance`:
-#: a group costs LANES lanes however few are used, and one episode in :func:`advance` about
-#: as much as three lanes.
-MIN_LANES = 5
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_16(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
+    _lanes(16, gains, first, n_lanes, table, a, b, w, delay, split, lanes, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_8(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
+    _lanes(8, gains, first, n_lanes, table, a, b, w, delay, split, lanes, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_4(gains, first, n_lanes, table, a, b, w, delay, split, lanes, out):
+    _lanes(4, gains, first, n_lanes, table, a, b, w, delay, split, lanes, out)
+
+
+_LANE_KERNELS = {16: _run_lanes_16, 8: _run_lanes_8, 4: _run_lanes_4}
+
+
+def split_batch(n: int) -> list[tuple[int, int]]:
+    """The groups ``(width, count)`` that :func:`run_batch` runs ``n`` episodes in, in order.
+
+    ``width`` is a lane width (``count`` of its lanes in use) or 1 for one episode through
+    :func:`advance`. Measured per sample here: 16 lanes cost about 150 ns, 8 lanes 82 ns,
+    4 lanes 52 ns and one episode through :func:`advance` 35 ns, whence the rule: groups of 16
+    while more than 12 episodes are left, of 8 while more than 4, of 4 while at least 2.
+    """
+    groups = []
+    left = n
+    for width, more_than in _SPLIT_RULE:
+        while left > more_than:
+            count = min(width, left)
+            groups.append((width, count))
+            left -= count
+    if left:
+        groups.append((1, left))
+    return groups
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -479,7 +513,7 @@ def _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out):
 def _slp_vectorizer():
     """Switch on LLVM's SLP vectoriser for the numba compilations inside the block.
 
-    numba leaves it off unless ``NUMBA_SLP_VECTORIZE`` is set. :func:`_run_lanes` needs it to
+    numba leaves it off unless ``NUMBA_SLP_VECTORIZE`` is set. :func:`_lanes` needs it to
     build vectors from pass 2's table loads (about 12 % faster); :func:`advance` is better
     without it. It changes no result: without fast-math flags, LLVM vectorises IEEE
     operations one for one.
@@ -495,20 +529,19 @@ def _slp_vectorizer():
 def run_batch(gains, table, a, b, w, delay, split, out) -> None:
     """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, 10).
 
-    Groups of LANES episodes run side by side in :func:`_run_lanes`, a last group of fewer
-    than MIN_LANES one by one through :func:`advance`; both give the same numbers to the
-    last bit.
+    The episodes run in the groups of :func:`split_batch`: side by side in :func:`_lanes`, and
+    a last single one through :func:`advance`; both give the same numbers to the last bit.
     """
-    n = gains.shape[0]
-    lanes = np.empty((_ROWS + delay) * LANES)
+    lanes = np.empty((_ROWS + delay) * _MAX_LANES)
     first = 0
-    while first < n:
-        count = min(LANES, n - first)
-        if count < MIN_LANES or not 0 < delay <= N_SAMPLES:
+    for width, count in split_batch(gains.shape[0]):
+        if width == 1 or not 0 < delay <= N_SAMPLES:
             _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out)
-        elif not _run_lanes.signatures:  # the first call compiles it (or loads it from numba's cache)
-            with _slp_vectorizer():
-                _run_lanes(gains, first, count, table, a, b, w, delay, split, lanes, out)
         else:
-            _run_lanes(gains, first, count, table, a, b, w, delay, split, lanes, out)
+            kernel = _LANE_KERNELS[width]
+            if not kernel.signatures:  # the first call compiles it (or loads it from numba's cache)
+                with _slp_vectorizer():
+                    kernel(gains, first, count, table, a, b, w, delay, split, lanes, out)
+            else:
+                kernel(gains, first, count, table, a, b, w, delay, split, lanes, out)
         first += count
