@@ -302,12 +302,12 @@ def finalise(state, split, out):
 
 # Larger than any delay line (at most N_SAMPLES long), a power of two minus one.
 _SLOT_MASK = 16383
+# (width, more than): groups of a width while more than that many episodes are left (split_batch)
+_SPLIT_RULE = ((16, 12), (8, 4), (4, 1))
 #: The numbers of episodes that the batch kernel runs side by side (multiples of 4, one AVX2
 #: vector of float64); ``run_batch`` splits a batch into groups of these sizes.
-LANE_WIDTHS = (16, 8, 4)
+LANE_WIDTHS = tuple(width for width, _ in _SPLIT_RULE)
 _MAX_LANES = LANE_WIDTHS[0]
-# (width, more than): groups of a width while more than that many episodes are left
-_SPLIT_RULE = ((16, 12), (8, 4), (4, 1))
 # Rows of the batch kernel's state, one entry per lane each: rows 0-7 the gains Kp0 ... Kud,
 # then the loop state, the metrics, and the scratch that carries the fuzzy lookup from one
 # pass to the next.
