@@ -67,10 +67,13 @@ def test_batch_kernel_agrees_for_any_accepted_gains(gains, mode):
             assert_same(batch[name][row], value)
 
 
-def test_batch_kernel_leaves_numba_config_as_it_was():
+def test_batch_kernel_leaves_numba_config_as_it_was_and_compiles_once():
     before = numba.config.SLP_VECTORIZE
-    evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (kernel.LANE_WIDTHS[0], 1)))
+    for mode in MODES:
+        evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (28, 1)), mode)  # groups of 16, 8 and 4
     assert numba.config.SLP_VECTORIZE == before
+    # one specialisation per width: a second one would have been compiled without the SLP vectoriser
+    assert [len(k.signatures) for k in kernel._LANE_KERNELS.values()] == [1, 1, 1]
 
 
 @settings(max_examples=40, deadline=None)

@@ -30,6 +30,7 @@ the rounding moves F by about 1e-7, far inside SPEC's 2e-3 tolerance on F.
 from __future__ import annotations
 
 import contextlib
+import threading
 
 import numba
 import numpy as np
@@ -509,6 +510,9 @@ def _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out):
         finalise(state, split, out[row])
 
 
+_COMPILE_LOCK = threading.Lock()
+
+
 @contextlib.contextmanager
 def _slp_vectorizer():
     """Switch on LLVM's SLP vectoriser for the numba compilations inside the block.
@@ -538,10 +542,19 @@ def run_batch(gains, table, a, b, w, delay, split, out) -> None:
         if width == 1 or not 0 < delay <= N_SAMPLES:
             _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out)
         else:
-            kernel = _LANE_KERNELS[width]
-            if not kernel.signatures:  # the first call compiles it (or loads it from numba's cache)
-                with _slp_vectorizer():
-                    kernel(gains, first, count, table, a, b, w, delay, split, lanes, out)
-            else:
-                kernel(gains, first, count, table, a, b, w, delay, split, lanes, out)
+            args = (gains, first, count, table, a, b, w, delay, split, lanes, out)
+            _compiled_with_slp(_LANE_KERNELS[width], args)(*args)
         first += count
+
+
+def _compiled_with_slp(kernel, args):
+    """``kernel``, compiled (or loaded from numba's cache) for ``args`` with the SLP vectoriser on.
+
+    Only the first call compiles; the lock keeps two threads from toggling numba's setting at once.
+    """
+    if not kernel.signatures:
+        with _COMPILE_LOCK:
+            if not kernel.signatures:
+                with _slp_vectorizer():
+                    kernel.compile(tuple(numba.typeof(arg) for arg in args))
+    return kernel
