@@ -20,7 +20,8 @@ from thermal_env.fuzzy import fuzzy_table
 
 
 def best_of(fn, repeats: int = 15) -> float:
-    # the best of many: on a shared machine the other tenants only ever make a run slower
+    # The best of many, as timeit does: on a shared machine the other tenants only ever make a
+    # call slower, and their bursts last long enough that a short series can miss every quiet moment.
     best = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
@@ -63,10 +64,10 @@ def main() -> None:
     lower, upper = GainSet.bounds()
     batch = np.random.default_rng(0).uniform(lower, upper, (200, 8))
     evaluate_batch(batch[:2])  # compile
-    seconds = best_of(lambda: evaluate_batch(batch))
+    seconds = best_of(lambda: evaluate_batch(batch), 60)  # about 1.2 s
     eps = batch.shape[0] / seconds
     print(f"evaluate_batch: {eps:,.0f} episodes/s  ({seconds / batch.shape[0] / 1e4 * 1e9:.1f} ns per closed-loop sample, "
-          f"batch of 200, nominal, one core)")
+          f"batch of 200, nominal, one core, best of 60 calls)")
 
     ref = evaluate_batch(batch[:1])["cost"][0]
     start = time.perf_counter()
@@ -77,8 +78,8 @@ def main() -> None:
     print(f"ratio:          {eps * py_seconds:,.0f}x")
 
     budget = np.random.default_rng(1).uniform(lower, upper, (600, 8))
-    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 7):.3f} s as one batch; "
-          f"{best_of(lambda: pso_run(0), 7):.3f} s as a PSO run (30 batches of 20, the paper's swarm)")
+    print(f"paper budget:   600 episodes in {best_of(lambda: evaluate_batch(budget), 15):.3f} s as one batch; "
+          f"{best_of(lambda: pso_run(0), 15):.3f} s as a PSO run (30 batches of 20, the paper's swarm)")
 
     def steps(env, action, n=20_000):
         def run():

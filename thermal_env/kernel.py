@@ -530,13 +530,24 @@ def _slp_vectorizer():
         numba.config.SLP_VECTORIZE = before
 
 
+def _cache_aligned_empty(n: int) -> np.ndarray:
+    """``np.empty(n)`` that starts on a 64-byte cache line.
+
+    numpy aligns to 16 bytes; on a row that starts mid-line, a quarter of the kernel's 32-byte
+    vector loads and stores straddle two cache lines, which made it about 10 % slower.
+    """
+    buffer = np.empty(n + 8)
+    start = (-buffer.ctypes.data % 64) // 8
+    return buffer[start:start + n]
+
+
 def run_batch(gains, table, a, b, w, delay, split, out) -> None:
     """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, 10).
 
     The episodes run in the groups of :func:`split_batch`: side by side in :func:`_lanes`, and
     a last single one through :func:`advance`; both give the same numbers to the last bit.
     """
-    lanes = np.empty((_ROWS + delay) * _MAX_LANES)
+    lanes = _cache_aligned_empty((_ROWS + delay) * _MAX_LANES)
     first = 0
     for width, count in split_batch(gains.shape[0]):
         if width == 1 or not 0 < delay <= N_SAMPLES:
