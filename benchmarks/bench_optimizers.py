@@ -1,7 +1,7 @@
 """Per-iteration overhead of each optimiser (its own ask + tell, no objective). Prints numbers.
 
 Run: ``python benchmarks/bench_optimizers.py``. Target for the paper's three: < 50 us per
-iteration with 20 particles in 8 dimensions, next to ~6 ms for one batch of the benchmark
+iteration with 20 particles in 8 dimensions, next to about 2 ms for one batch of the benchmark
 objective (20 episodes).
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import optimizers
 
 
-def overhead_us(name: str, iterations: int = 300, repeats: int = 5) -> float:
+def overhead_us(name: str, iterations: int = 300, repeats: int = 15) -> float:
     """Best of ``repeats`` runs: the machine's noise only ever adds time."""
     return min(_one_run(name, iterations) for _ in range(repeats))
 
@@ -39,7 +39,7 @@ def main() -> None:
     print(f"{'optimiser':<10} {'us / iteration (20 x 8, ask + tell)':>36}")
     for name in optimizers.available():
         slow = name in ('ngopt', 'cmaes')
-        print(f"{name:<10} {overhead_us(name, 50 if slow else 300, 2 if slow else 5):>36.1f}")
+        print(f"{name:<10} {overhead_us(name, 50 if slow else 300, 2 if slow else 15):>36.1f}")
 
 
 if __name__ == "__main__":
