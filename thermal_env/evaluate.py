@@ -101,17 +101,10 @@ def simulate(gains, mode: str = "nominal") -> Trajectory:
     command u, error e (degC) and the fuzzy-adjusted gains Kp, Ki, Kd at every sample."""
     arr = as_gain_array(gains)
     profile = _profile(mode)
-    state = np.empty(kernel.STATE_SIZE)
-    ring = np.empty(profile.delay_samples)
     record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES))
-    no_noise = np.empty(0)
-    kernel.init_state(state, ring, no_noise)
-    kernel.advance(
-        state, ring, N_SAMPLES, arr, fuzzy_table(), profile.a, profile.b, profile.w, no_noise,
-        profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0), record,
-    )
     out = np.empty(len(METRIC_NAMES))
-    kernel.finalise(state, profile.segment_split, out)
+    kernel.run_episode(arr, fuzzy_table(), profile.a, profile.b, profile.w, profile.delay_samples,
+                       profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0), record, out)
     metrics = metrics_dict(out, mode)
     rows = dict(zip(kernel.TRAJ_NAMES, record, strict=True))
     return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **rows)

@@ -39,13 +39,10 @@ __all__ = ["physical_floor", "full_heat_response", "open_loop_response"]
 def open_loop_response(mode: str, u: float) -> np.ndarray:
     """The response y_k (degC) of ``mode`` to a constant heater command ``u``, through the kernel."""
     profile = mode_profile(mode)
-    state = np.empty(kernel.STATE_SIZE)
-    ring = np.empty(profile.delay_samples)
     record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES))
-    no_noise = np.empty(0)
-    kernel.init_state(state, ring, no_noise)
-    kernel.advance(state, ring, N_SAMPLES, np.zeros(8), fuzzy_table(), profile.a, profile.b, profile.w, no_noise,
-                   profile.segment_split, kernel.SOURCE_HEATER, np.array([float(u)]), record)
+    kernel.run_episode(np.zeros(8), fuzzy_table(), profile.a, profile.b, profile.w, profile.delay_samples,
+                       profile.segment_split, kernel.SOURCE_HEATER, np.array([float(u)]), record,
+                       np.empty(len(kernel.METRIC_NAMES)))
     return record[0]
 
 

@@ -16,9 +16,9 @@ Two loops run it, both built from the same per-sample functions (``fuzzy_inputs`
 ``triangle``, ``interpolate``, ``phi_from_parts``, ``fuzzy_pid``, ``add_costs``,
 ``track_step``, ``track_disturbance``), operation for operation, so that they agree to
 the last bit (the tests check it): :func:`advance` steps one episode (the env,
-``simulate``, the floors) and :func:`run_batch` runs 16, 8 or 4 episodes side by side, the
-layout in which LLVM vectorises the arithmetic over episodes (``evaluate`` and
-``evaluate_batch``).
+``simulate``, the floors, and ``evaluate`` of a single gain set) and :func:`run_batch` runs
+the episodes of ``evaluate_batch`` in groups of 16, 8 or 4 side by side, the layout in which
+LLVM vectorises the arithmetic over episodes.
 
 The fuzzy engine's interface is single precision: it reads ``float32(e_k)`` and
 ``float32(ec_k)`` and its outputs are rounded to ``float32``, exactly what a policy
@@ -499,15 +499,26 @@ def split_batch(n: int) -> list[tuple[int, int]]:
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out):
+def run_episode(gains, table, a, b, w, delay, split, source, external, record, out):
+    """One whole noise-free episode through :func:`advance`; its metrics go into ``out`` (10,).
+
+    ``source``, ``external`` and ``record`` as in :func:`advance` (``record`` of shape (0, 0)
+    records nothing).
+    """
     state = np.empty(STATE_SIZE)
     ring = np.empty(delay)
     no_noise = np.empty(0)
+    init_state(state, ring, no_noise)
+    advance(state, ring, N_SAMPLES, gains, table, a, b, w, no_noise, split, source, external, record)
+    finalise(state, split, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_one_by_one(gains, first, count, table, a, b, w, delay, split, out):
+    no_external = np.empty(0)
+    no_record = np.empty((0, 0))
     for row in range(first, first + count):
-        init_state(state, ring, no_noise)
-        advance(state, ring, N_SAMPLES, gains[row], table, a, b, w, no_noise, split, SOURCE_FUZZY, no_noise,
-                np.empty((0, 0)))
-        finalise(state, split, out[row])
+        run_episode(gains[row], table, a, b, w, delay, split, SOURCE_FUZZY, no_external, no_record, out[row])
 
 
 _COMPILE_LOCK = threading.Lock()
