@@ -23,7 +23,7 @@ Values for the nominal plant (K = 1.5, T = 120 s, tau = 30 s, tau / T = 0.25):
 from __future__ import annotations
 
 from thermal_env import GainSet
-from thermal_env.spec import NOMINAL_PLANT, PlantParams
+from thermal_env.scenario import NOMINAL_PLANT, PlantParams
 
 __all__ = [
     "isa_to_ideal",

@@ -13,10 +13,8 @@ import numpy as np
 from numba.core.dispatcher import Dispatcher
 
 import optimizers
-import thermal_env
-from thermal_env import GainSet, evaluate_batch, kernel
-from thermal_env.evaluate import _profile
-from thermal_env.fuzzy import fuzzy_table
+from thermal_env import ClosedLoop, GainSet, evaluate_batch, kernel
+from thermal_env.spec import N_SAMPLES
 
 
 def best_of(fn, repeats: int = 15) -> float:
@@ -36,23 +34,16 @@ def plain_python_episode(gains: np.ndarray, mode: str = "nominal") -> float:
     ``kernel.advance.py_func`` calls the per-sample functions as module globals, so those are
     swapped for their ``py_func`` for the run.
     """
-    profile = _profile(mode)
-    state = np.empty(kernel.STATE_SIZE)
-    ring = np.empty(profile.delay_samples)
     compiled = {name: obj for name, obj in vars(kernel).items() if isinstance(obj, Dispatcher)}
     for name, obj in compiled.items():
         setattr(kernel, name, obj.py_func)
     try:
-        kernel.init_state(state, ring, np.empty(0))
-        kernel.advance(state, ring, thermal_env.spec.N_SAMPLES, gains, fuzzy_table(), profile.a, profile.b,
-                       profile.w, np.empty(0), profile.segment_split, kernel.SOURCE_FUZZY, np.empty(0),
-                       np.empty((0, 0)))
-        out = np.empty(len(kernel.METRIC_NAMES))
-        kernel.finalise(state, profile.segment_split, out)
+        loop = ClosedLoop(mode, gains)
+        loop.advance(N_SAMPLES)
+        return loop.metrics()["cost"]
     finally:
         for name, obj in compiled.items():
             setattr(kernel, name, obj)
-    return out[0]
 
 
 def pso_run(seed: int) -> float:

@@ -108,9 +108,13 @@ def test_noise_is_seeded_from_np_random():
 def test_randomized_plant_is_drawn_per_reset():
     env = ThermalFOPDTEnv(action_type="heater", randomize={"gain": (1.0, 2.0), "dead_time_s": (10.0, 20.0)})
     env.reset(seed=1)
-    assert 100 <= env._profile.delay_samples <= 200
-    gain = env._profile.b[0] / (1 - env._profile.a[0])
-    assert 1.0 <= gain <= 2.0
+    first = env.episode_scenario.plant
+    assert 1.0 <= first.gain <= 2.0 and 10.0 <= first.dead_time_s <= 20.0
+    assert first.time_constant_s == 120.0 and first.fractional_delay_s > 0.0  # drawn dead times are not rounded
+    env.reset()
+    assert env.episode_scenario.plant != first
+    env.reset(seed=1)
+    assert env.episode_scenario.plant == first
 
 
 def test_render_rgb_array():

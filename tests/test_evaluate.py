@@ -1,4 +1,7 @@
-"""evaluate, evaluate_batch and simulate: agreement, properties and bad input."""
+"""evaluate, evaluate_batch and simulate: agreement, properties, pinned numbers and bad input."""
+
+import json
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -7,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from thermal_env import DEFAULT_GAINS, GAIN_NAMES, MODES, GainSet, evaluate, evaluate_batch, kernel, simulate
+from thermal_env import DEFAULT_GAINS, GAIN_NAMES, MODES, GainSet, evaluate, evaluate_batch, lanes, physical_floor, simulate
 from thermal_env.gains import GAIN_MAX
 
 LOWER, UPPER = GainSet.bounds()
@@ -32,29 +35,29 @@ def assert_same(a, b):
 
 def test_batch_groups_cover_every_episode_once():
     for n in range(1, 70):
-        groups = kernel.split_batch(n)
+        groups = lanes.split_batch(n)
         assert sum(count for _, count in groups) == n
-        assert all(0 < count <= width and width in (1, *kernel.LANE_WIDTHS) for width, count in groups)
+        assert all(0 < count <= width and width in (1, *lanes.LANE_WIDTHS) for width, count in groups)
         assert sum(width == 1 for width, _ in groups) <= 1
-    assert kernel.split_batch(20) == [(16, 16), (4, 4)]  # the paper's swarm of 20
+    assert lanes.split_batch(20) == [(16, 16), (4, 4)]  # the paper's swarm of 20
 
 
 def test_batch_kernel_agrees_with_one_episode_at_a_time():
     # Batch sizes that reach every lane width, part-filled groups and the single-episode path;
-    # evaluate() runs each row alone through kernel.advance, the loop that the env steps.
+    # evaluate() runs each row alone through kernel.advance, the entry point that the env steps.
     rng = np.random.default_rng(7)
     pool = np.vstack([rng.uniform(LOWER, UPPER, (33, 8)), DEFAULT_GAINS.to_array(), np.zeros(8), UPPER,
                       rng.uniform(0.0, GAIN_MAX, 8)])
     single = {mode: [evaluate(g, mode) for g in pool] for mode in MODES}
     widths = set()
     for n in (3, 12, 25, 37):
-        widths.update(width for width, _ in kernel.split_batch(n))
+        widths.update(width for width, _ in lanes.split_batch(n))
         for mode in MODES:
             batch = evaluate_batch(pool[:n], mode)
             for row in range(n):
                 for name, value in single[mode][row].items():
                     assert_same(batch[name][row], value)
-    assert widths == {1, *kernel.LANE_WIDTHS}
+    assert widths == {1, *lanes.LANE_WIDTHS}
 
 
 @settings(max_examples=15, deadline=None)
@@ -73,7 +76,7 @@ def test_batch_kernel_leaves_numba_config_as_it_was_and_compiles_once():
         evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (28, 1)), mode)  # groups of 16, 8 and 4
     assert numba.config.SLP_VECTORIZE == before
     # one specialisation per width: a second one would have been compiled without the SLP vectoriser
-    assert [len(k.signatures) for k in kernel._LANE_KERNELS.values()] == [1, 1, 1]
+    assert [len(k.signatures) for k in lanes._LANE_KERNELS.values()] == [1, 1, 1]
 
 
 @settings(max_examples=40, deadline=None)
@@ -137,6 +140,24 @@ def test_bad_batch_names_the_row():
 def test_unknown_mode_is_rejected():
     with pytest.raises(ValueError, match="mode must be one of"):
         evaluate(DEFAULT_GAINS, "cold")
+    with pytest.raises(ValueError, match="mode must be one of"):
+        evaluate_batch([DEFAULT_GAINS.to_array()], 3)
+
+
+PINNED = json.loads((Path(__file__).parent / "data" / "pinned_metrics.json").read_text())
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_four_modes_give_the_pinned_numbers_to_the_last_bit(mode):
+    # tests/data/pinned_metrics.json was written by thermal-fopdt-bench 0.1 before the scenarios
+    # and the one-loop kernel: any change of a bit in a mode's numbers is a new benchmark version.
+    for name, gains in PINNED["gains"].items():
+        got = evaluate(gains, mode)
+        assert {k: float(v).hex() for k, v in got.items()} == PINNED["metrics"][mode][name]
+        batch = evaluate_batch([gains] * 5, mode)  # a 4-lane group and a single episode
+        assert {k: [float(v).hex() for v in values] for k, values in batch.items()} == {
+            k: [v] * 5 for k, v in PINNED["metrics"][mode][name].items()}
+    assert {k: float(v).hex() for k, v in physical_floor(mode).items()} == PINNED["floors"][mode]
 
 
 def test_gainset_validates_its_fields():

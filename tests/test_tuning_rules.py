@@ -6,8 +6,7 @@ import pytest
 
 import baselines
 from baselines.tuning_rules import amigo, cohen_coon, isa_to_ideal, itae_setpoint, series_to_ideal, simc, ziegler_nichols
-from thermal_env import MODES, evaluate
-from thermal_env.spec import PlantParams
+from thermal_env import MODES, PlantParams, evaluate
 
 
 def test_ziegler_nichols_by_hand():

@@ -2,12 +2,16 @@
 
 import gymnasium as _gym
 
+from .controller import FuzzyPIDController
 from .env import REWARD_SCALE, ThermalFOPDTEnv
 from .evaluate import METRIC_NAMES, Trajectory, evaluate, evaluate_batch, metric_names, simulate
 from .floors import physical_floor
 from .fuzzy import fuzzy_infer
 from .gains import DEFAULT_GAINS, GAIN_NAMES, GainSet
+from .loop import ClosedLoop
 from .policy import FuzzyPIDPolicy
+from .rollout import evaluate_policy
+from .scenario import COMPOSITE_PLANT, NOMINAL_PLANT, SCENARIOS, Drift, PlantParams, Scenario, as_scenario
 from .spec import MODES, N_SAMPLES, VERSION
 
 __version__ = "0.1.0"
@@ -16,18 +20,28 @@ if VERSION not in _gym.registry:
     _gym.register(id=VERSION, entry_point="thermal_env.env:ThermalFOPDTEnv", max_episode_steps=N_SAMPLES)
 
 __all__ = [
+    "COMPOSITE_PLANT",
+    "ClosedLoop",
     "DEFAULT_GAINS",
+    "Drift",
+    "FuzzyPIDController",
     "FuzzyPIDPolicy",
     "GAIN_NAMES",
     "GainSet",
     "METRIC_NAMES",
-    "REWARD_SCALE",
     "MODES",
+    "NOMINAL_PLANT",
+    "PlantParams",
+    "REWARD_SCALE",
+    "SCENARIOS",
+    "Scenario",
     "ThermalFOPDTEnv",
     "Trajectory",
     "VERSION",
+    "as_scenario",
     "evaluate",
     "evaluate_batch",
+    "evaluate_policy",
     "fuzzy_infer",
     "metric_names",
     "physical_floor",

@@ -9,23 +9,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import kernel
-from .evaluate import METRIC_NAMES, metrics_dict
-from .fuzzy import fuzzy_table
 from .gains import DEFAULT_GAINS, as_gain_array
-from .spec import (
-    GAMMA,
-    HORIZON_S,
-    N_SAMPLES,
-    SAMPLE_TIME_S,
-    U_MAX,
-    U_MIN,
-    VERSION,
-    PlantParams,
-    check_mode,
-    mode_plant,
-    mode_profile,
-)
+from .loop import ClosedLoop
+from .scenario import Scenario, as_scenario
+from .spec import HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN, VERSION
 
 __all__ = ["ThermalFOPDTEnv", "REWARD_SCALE", "ACTION_TYPES", "OBSERVATION_NAMES"]
 
@@ -111,7 +98,9 @@ class ThermalFOPDTEnv(gym.Env):
     env = gym.make("ThermalFOPDT-v0", mode="composite")
     ```
 
-    * ``mode`` ("nominal"): "nominal", "disturbance", "composite" or "drift".
+    * ``mode`` ("nominal"): "nominal", "disturbance", "composite", "drift", or any
+      ``thermal_env.Scenario`` (your own plant, including dead times that are not a
+      multiple of 0.1 s, load step and drift).
     * ``action_type`` ("gains"): "gains" or "heater".
     * ``gains`` (``DEFAULT_GAINS``): the base gains and output scalings used with
       ``action_type="gains"`` (Ke and Kec are not used: the agent is the fuzzy engine).
@@ -120,20 +109,23 @@ class ThermalFOPDTEnv(gym.Env):
     * ``noise_std_c`` (0.0): standard deviation of the measurement noise, degC.
     * ``randomize`` (None): ranges ``{"gain": (lo, hi), "time_constant_s": (lo, hi),
       "dead_time_s": (lo, hi)}`` (any subset) drawn uniformly at each reset; only in the
-      modes with a constant plant. Dead times are rounded to whole samples.
+      scenarios without drift. Dead times need not be whole samples: they are
+      discretised exactly (``thermal_env.scenario``).
     * ``render_mode`` (None): "rgb_array" returns the response so far (y, r, u) as an
       RGB uint8 image.
 
     ## Version History
 
-    * v0: the initial version, SPEC of thermal-fopdt-bench 0.1.
+    * v0: the initial version, SPEC of thermal-fopdt-bench 0.1. Since the scenarios, ``mode`` also
+      takes a ``Scenario`` and randomised dead times are no longer rounded to whole
+      samples; the four modes' numbers are unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(
         self,
-        mode: str = "nominal",
+        mode: str | Scenario = "nominal",
         action_type: str = "gains",
         gains=None,
         control_interval_s: float = SAMPLE_TIME_S,
@@ -141,7 +133,8 @@ class ThermalFOPDTEnv(gym.Env):
         randomize: dict[str, tuple[float, float]] | None = None,
         render_mode: str | None = None,
     ) -> None:
-        self.mode = check_mode(mode)
+        self.scenario = as_scenario(mode)
+        self.mode = mode if isinstance(mode, str) else self.scenario.name
         if action_type not in ACTION_TYPES:
             raise ValueError(f"action_type must be one of {ACTION_TYPES}, got {action_type!r}")
         self.action_type = action_type
@@ -151,7 +144,7 @@ class ThermalFOPDTEnv(gym.Env):
         if not np.isfinite(noise_std_c) or noise_std_c < 0.0:
             raise ValueError(f"noise_std_c must be a finite number >= 0 (degC), got {noise_std_c!r}")
         self.noise_std_c = float(noise_std_c)
-        self.randomize = _check_randomize(randomize, mode)
+        self.randomize = _check_randomize(randomize, self.scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
@@ -159,25 +152,15 @@ class ThermalFOPDTEnv(gym.Env):
         n_act = 3 if action_type == "gains" else 1
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         self.observation_space = spaces.Box(low=_OBSERVATION_LOW, high=OBSERVATION_BOUND, dtype=np.float32)
-        self._source = kernel.SOURCE_PHI if action_type == "gains" else kernel.SOURCE_HEATER
-        self._table = fuzzy_table()
-        self._state = np.empty(kernel.STATE_SIZE)
-        self._external = np.zeros(3)
-        self._profile = mode_profile(mode)
-        self._ring = np.empty(self._profile.delay_samples)
-        self._noise = np.empty(0)
-        self._record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES)) if render_mode else np.empty((0, 0))
-        self._metrics_out = np.empty(len(METRIC_NAMES))
+        source = "phi" if action_type == "gains" else "heater"
+        self._loop = ClosedLoop(self.scenario, self.gains, source=source, record=render_mode is not None)
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        if self.randomize:
-            self._profile = mode_profile(self.mode, self._draw_plant())
-            self._ring = np.empty(self._profile.delay_samples)
-        if self.noise_std_c > 0.0:
-            self._noise = self.np_random.normal(0.0, self.noise_std_c, N_SAMPLES)
-        kernel.init_state(self._state, self._ring, self._noise)
+        scenario = self._draw_scenario() if self.randomize else None
+        noise = self.np_random.normal(0.0, self.noise_std_c, N_SAMPLES) if self.noise_std_c > 0.0 else None
+        self._loop.reset(scenario, noise)
         self._needs_reset = False
         return self._observation(), {}
 
@@ -190,48 +173,40 @@ class ThermalFOPDTEnv(gym.Env):
         if not np.all(np.isfinite(act)):
             raise ValueError(f"action must be finite numbers in [-1, 1], got {action!r}")
         act = np.clip(act, -1.0, 1.0)
-        if self._source == kernel.SOURCE_HEATER:
-            self._external[0] = U_MIN + (act[0] + 1.0) * 0.5 * (U_MAX - U_MIN)
-        else:
-            self._external[:] = act
-        cost_before = self._cost()
-        p = self._profile
-        kernel.advance(
-            self._state, self._ring, self.steps_per_action, self.gains, self._table, p.a, p.b, p.w,
-            self._noise, p.segment_split, self._source, self._external, self._record,
-        )
-        reward = -(self._cost() - cost_before) / REWARD_SCALE
-        truncated = int(self._state[kernel.S_K]) >= N_SAMPLES
+        if self.action_type == "heater":
+            act = U_MIN + (act[0] + 1.0) * 0.5 * (U_MAX - U_MIN)
+        loop = self._loop
+        cost_before = loop.cost
+        loop.advance(self.steps_per_action, act)
+        reward = -(loop.cost - cost_before) / REWARD_SCALE
+        truncated = loop.done
         info: dict[str, Any] = {}
         if truncated:
-            kernel.finalise(self._state, p.segment_split, self._metrics_out)
-            info["metrics"] = metrics_dict(self._metrics_out, self.mode)
+            info["metrics"] = loop.metrics()
             self._needs_reset = True
         return self._observation(), float(reward), False, truncated, info
+
+    @property
+    def episode_scenario(self) -> Scenario:
+        """The scenario of the current episode: ``scenario``, or the plant drawn at reset with ``randomize``."""
+        return self._loop.scenario
 
     def render(self):
         if self.render_mode != "rgb_array":
             return None
         from ._render import response_image
 
-        k = int(self._state[kernel.S_K])
-        return response_image(self._record[0, :k], self._record[1, :k], title=f"{VERSION} ({self.mode})")
-
-    def _cost(self) -> float:
-        return self._state[kernel.S_ITAE] + GAMMA * self._state[kernel.S_ISU]
+        trajectory = self._loop.trajectory()
+        return response_image(trajectory["y"], trajectory["u"], title=f"{VERSION} ({self.mode})")
 
     def _observation(self) -> np.ndarray:
-        s = self._state
-        obs = np.array(
-            [s[kernel.S_E], s[kernel.S_EC], s[kernel.S_INTEGRAL], s[kernel.S_U_PREV], s[kernel.S_K] * SAMPLE_TIME_S / HORIZON_S],
-            dtype=np.float32,
-        )
+        obs = np.array(self._loop.observation(), dtype=np.float32)
         return np.clip(obs, _OBSERVATION_LOW, OBSERVATION_BOUND)
 
-    def _draw_plant(self) -> PlantParams:
+    def _draw_scenario(self) -> Scenario:
         # a fixed order of draws, so that a seed gives the same plant whatever the dict's order
         drawn = {key: self.np_random.uniform(*self.randomize[key]) for key in _RANDOMIZE_KEYS if key in self.randomize}
-        return dataclasses.replace(mode_plant(self.mode), **drawn)
+        return dataclasses.replace(self.scenario, plant=dataclasses.replace(self.scenario.plant, **drawn))
 
 
 def _samples_per_interval(control_interval_s: float) -> int:
@@ -244,18 +219,19 @@ def _samples_per_interval(control_interval_s: float) -> int:
     return int(steps)
 
 
-def _check_randomize(randomize, mode: str) -> dict[str, tuple[float, float]]:
+def _check_randomize(randomize, scenario: Scenario) -> dict[str, tuple[float, float]]:
     if not randomize:
         return {}
-    if mode == "drift":
-        raise ValueError("randomize is not available in the 'drift' mode, which defines its own plant")
+    if scenario.drift is not None:
+        raise ValueError("randomize is not available with a drifting scenario (the 'drift' mode), which ages its own plant")
     checked = {}
-    minimum = {"gain": 0.0, "time_constant_s": 0.0, "dead_time_s": -SAMPLE_TIME_S / 2}
     for key, bounds in randomize.items():
         if key not in _RANDOMIZE_KEYS:
             raise ValueError(f"randomize keys must be among {_RANDOMIZE_KEYS}, got {key!r}")
         lo, hi = (float(v) for v in bounds)
-        if not (np.isfinite(lo) and np.isfinite(hi) and minimum[key] < lo <= hi):
-            raise ValueError(f"randomize[{key!r}] must be a finite range (lo, hi) with {minimum[key]} < lo <= hi, got {bounds!r}")
+        lowest_ok = lo >= 0.0 if key == "dead_time_s" else lo > 0.0
+        if not (np.isfinite(lo) and np.isfinite(hi) and lowest_ok and lo <= hi):
+            rule = "0 <= lo <= hi" if key == "dead_time_s" else "0 < lo <= hi"
+            raise ValueError(f"randomize[{key!r}] must be a finite range (lo, hi) with {rule}, got {bounds!r}")
         checked[key] = (lo, hi)
     return checked

@@ -9,66 +9,65 @@ Summing gives the ITAE floor; the first sample at which :math:`y^{full}` enters 
 continuous-time numbers (77.46 s, 97.64 s) by the sampling (77.5 s, 97.7 s).
 
 The disturbance floor is the drop that a feedback controller at steady state cannot
-prevent: the load loss reaches y after the dead time, and the controller's answer
-needs another dead time plus one sample to arrive, so the open-loop drop after
-:math:`d + 1` samples, :math:`K |w| (1 - a^{d+1})`, is unavoidable (continuous time:
-:math:`K|w|(1 - e^{-\tau/T}) = 4.424`, sampled: 4.437). A controller that is still
-moving at 400 s can show a smaller deviation from r; the floor is measured from
-the steady state.
+prevent: the load step first shows in y at sample :math:`s + d + 1`, and the controller's
+answer to it reaches y another :math:`d + 1` samples later, so the open-loop drop
+:math:`2d + 1` samples after the step, :math:`K |w| (1 - e^{-((d+1) T_s - \theta)/T})`, is
+unavoidable (:math:`\theta` the fractional part of the dead time; for the benchmark,
+:math:`K |w| (1 - a^{d+1})` = 4.437 sampled, against SPEC's continuous
+:math:`K|w|(1 - e^{-\tau/T}) = 4.424`). A controller that is still moving at the load
+step can show a smaller deviation from r; the floor is measured from the steady state.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from . import kernel
-from .fuzzy import fuzzy_table
-from .spec import (
-    BAND_FRACTION,
-    N_SAMPLES,
-    NOMINAL_PLANT,
-    SAMPLE_TIME_S,
-    SETPOINT_C,
-    U_MAX,
-    mode_profile,
-)
+from .loop import ClosedLoop
+from .scenario import Scenario, as_scenario, plant_profile
+from .spec import BAND_FRACTION, HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C, U_MAX
 
 __all__ = ["physical_floor", "full_heat_response", "open_loop_response"]
 
 
-def open_loop_response(mode: str, u: float) -> np.ndarray:
+def open_loop_response(mode: str | Scenario, u: float) -> np.ndarray:
     """The response y_k (degC) of ``mode`` to a constant heater command ``u``, through the kernel."""
-    profile = mode_profile(mode)
-    record = np.empty((len(kernel.TRAJ_NAMES), N_SAMPLES))
-    kernel.run_episode(np.zeros(8), fuzzy_table(), profile.a, profile.b, profile.w, profile.delay_samples,
-                       profile.segment_split, kernel.SOURCE_HEATER, np.array([float(u)]), record,
-                       np.empty(len(kernel.METRIC_NAMES)))
-    return record[0]
+    loop = ClosedLoop(mode, source="heater", record=True)
+    loop.advance(N_SAMPLES, float(u))
+    return loop.trajectory()["y"]
 
 
-def full_heat_response(mode: str) -> np.ndarray:
+def full_heat_response(mode: str | Scenario) -> np.ndarray:
     """The open-loop response y_k (degC) of ``mode`` to u = U_MAX at every sample."""
     return open_loop_response(mode, U_MAX)
 
 
-def physical_floor(mode: str) -> dict[str, float]:
-    """Lower bounds on the metrics of any controller in ``mode``.
+def physical_floor(mode: str | Scenario) -> dict[str, float]:
+    """Lower bounds on the metrics of any controller in ``mode`` (a mode name or a Scenario).
 
     Returns
     -------
     dict
-        ``itae`` and ``settling_time_s`` for every mode; in the disturbance mode also
-        ``peak_deviation`` (see the module docstring for its assumption).
+        ``itae`` and ``settling_time_s`` for every scenario; with a load step (the
+        disturbance mode) also ``peak_deviation`` (see the module docstring for its assumption).
     """
-    profile = mode_profile(mode)
-    y = full_heat_response(mode)
+    scenario = as_scenario(mode)
+    profile = plant_profile(scenario)
+    y = full_heat_response(scenario)
     t = np.arange(N_SAMPLES) * SAMPLE_TIME_S
     gap = np.maximum(0.0, SETPOINT_C - y)
     floor = {"itae": float(np.sum(t * gap * SAMPLE_TIME_S))}
     in_band = np.nonzero(y[: profile.segment_split] >= (1.0 - BAND_FRACTION) * SETPOINT_C)[0]
     floor["settling_time_s"] = float(t[in_band[0]]) if in_band.size else float("inf")
-    if profile.segment_split < N_SAMPLES:
-        a = profile.a[0]
-        w = abs(profile.w[-1])
-        floor["peak_deviation"] = float(NOMINAL_PLANT.gain * w * (1.0 - a ** (profile.delay_samples + 1)))
+    if scenario.has_disturbance:
+        split = profile.segment_split
+        plant = scenario.plant
+        gain, time_constant = plant.gain, plant.time_constant_s
+        if scenario.drift is not None:
+            gain += scenario.drift.gain_change * t[split] / HORIZON_S
+            time_constant += scenario.drift.time_constant_change_s * t[split] / HORIZON_S
+        # a^(d+1) e^(theta/T) = e^(-((d+1) Ts - theta)/T), written so that theta = 0 gives a^(d+1) exactly
+        late = profile.a[split] ** (profile.delay_samples + 1) * math.exp(plant.fractional_delay_s / time_constant)
+        floor["peak_deviation"] = float(gain * abs(scenario.load_step) * (1.0 - late))
     return floor

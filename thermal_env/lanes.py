@@ -1,0 +1,149 @@
+"""The batch evaluator: the kernel's loop compiled for 16, 8 and 4 episodes side by side.
+
+:func:`run_batch` cuts a batch into groups (:func:`split_batch`) and runs each group through
+:func:`thermal_env.kernel._loop` with the lane width L, the fuzzy source and no noise as
+compile-time constants, so that LLVM vectorises the arithmetic over episodes; a last single
+episode runs through :func:`thermal_env.kernel.advance`. Every group gives the numbers that
+one episode alone gives, to the last bit (the tests check it).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+
+import numba
+import numpy as np
+
+from . import kernel
+from .spec import N_SAMPLES
+
+__all__ = ["LANE_WIDTHS", "split_batch", "run_batch"]
+
+# (width, more than): groups of a width while more than that many episodes are left (split_batch)
+_SPLIT_RULE = ((16, 12), (8, 4), (4, 1))
+#: The numbers of episodes that the batch kernel runs side by side (multiples of 4, one AVX2
+#: vector of float64); ``run_batch`` splits a batch into groups of these sizes.
+LANE_WIDTHS = tuple(width for width, _ in _SPLIT_RULE)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _group(L, S, gains, first, n_lanes, table, plant, delay, split, out):
+    """Whole noise-free fuzzy-PID episodes for the rows ``first ... first + n_lanes - 1`` of ``gains``."""
+    no_noise = np.empty((0, 0))
+    no_external = np.empty((0, 0))
+    no_record = np.empty((0, 0, 0))
+    kernel.init_state(S, L, gains, first, n_lanes, delay, split, no_noise)
+    kernel._loop(L, S, table, plant, no_noise, no_external, no_record, N_SAMPLES, kernel.SOURCE_FUZZY, False, False)
+    for lane in range(n_lanes):
+        kernel.finalise(S, L, lane, out[first + lane])
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_16(S, gains, first, n_lanes, table, plant, delay, split, out):
+    _group(16, S, gains, first, n_lanes, table, plant, delay, split, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_8(S, gains, first, n_lanes, table, plant, delay, split, out):
+    _group(8, S, gains, first, n_lanes, table, plant, delay, split, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_lanes_4(S, gains, first, n_lanes, table, plant, delay, split, out):
+    _group(4, S, gains, first, n_lanes, table, plant, delay, split, out)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run_one_by_one(S, gains, first, count, table, plant, delay, split, out):
+    no_noise = np.empty((0, 0))
+    no_external = np.empty((0, 0))
+    no_record = np.empty((0, 0, 0))
+    for row in range(first, first + count):
+        kernel.init_state(S, 1, gains, row, 1, delay, split, no_noise)
+        kernel.advance(S, table, plant, no_noise, no_external, no_record, N_SAMPLES, kernel.SOURCE_FUZZY)
+        kernel.finalise(S, 1, 0, out[row])
+
+
+_LANE_KERNELS = {16: _run_lanes_16, 8: _run_lanes_8, 4: _run_lanes_4}
+
+
+def split_batch(n: int) -> list[tuple[int, int]]:
+    """The groups ``(width, count)`` that :func:`run_batch` runs ``n`` episodes in, in order.
+
+    ``width`` is a lane width (``count`` of its lanes in use) or 1 for one episode through
+    :func:`~thermal_env.kernel.advance`. Measured per sample here: 16 lanes cost about 150 ns,
+    8 lanes 82 ns, 4 lanes 52 ns and one episode alone 35 ns, whence the rule: groups of 16
+    while more than 12 episodes are left, of 8 while more than 4, of 4 while at least 2.
+    """
+    groups = []
+    left = n
+    for width, more_than in _SPLIT_RULE:
+        while left > more_than:
+            count = min(width, left)
+            groups.append((width, count))
+            left -= count
+    if left:
+        groups.append((1, left))
+    return groups
+
+
+def cache_aligned_empty(n: int) -> np.ndarray:
+    """``np.empty(n)`` that starts on a 64-byte cache line.
+
+    numpy aligns to 16 bytes; on a row that starts mid-line, a quarter of the kernel's 32-byte
+    vector loads and stores straddle two cache lines, which made it about 10 % slower.
+    """
+    buffer = np.empty(n + 8)
+    start = (-buffer.ctypes.data % 64) // 8
+    return buffer[start:start + n]
+
+
+def run_batch(gains: np.ndarray, table: np.ndarray, plant: np.ndarray, delay: int, split: int, out: np.ndarray) -> None:
+    """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, n_metrics).
+
+    ``plant``, ``delay`` and ``split`` are a :class:`~thermal_env.scenario.PlantProfile`'s
+    ``coefficients``, ``delay_samples`` and ``segment_split``.
+    """
+    S = cache_aligned_empty(kernel.state_size(delay, LANE_WIDTHS[0]))
+    first = 0
+    for width, count in split_batch(gains.shape[0]):
+        args = (S, gains, first, count, table, plant, delay, split, out)
+        if width == 1:
+            _run_one_by_one(*args)
+        else:
+            _compiled_with_slp(_LANE_KERNELS[width], args)(*args)
+        first += count
+
+
+_COMPILE_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _slp_vectorizer():
+    """Switch on LLVM's SLP vectoriser for the numba compilations inside the block.
+
+    numba leaves it off unless ``NUMBA_SLP_VECTORIZE`` is set. The lane kernels need it to
+    build vectors from the table loads (about 12 % faster); :func:`~thermal_env.kernel.advance`
+    is better without it. It changes no result: without fast-math flags, LLVM vectorises IEEE
+    operations one for one.
+    """
+    before = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = before
+
+
+def _compiled_with_slp(lane_kernel, args):
+    """``lane_kernel``, compiled (or loaded from numba's cache) for ``args`` with the SLP vectoriser on.
+
+    Only the first call compiles; the lock keeps two threads from toggling numba's setting at once.
+    """
+    if not lane_kernel.signatures:
+        with _COMPILE_LOCK:
+            if not lane_kernel.signatures:
+                with _slp_vectorizer():
+                    lane_kernel.compile(tuple(numba.typeof(arg) for arg in args))
+    return lane_kernel

@@ -1,0 +1,156 @@
+"""The one boundary between the compiled kernel and Python: :class:`ClosedLoop` and :func:`batch_metrics`.
+
+Everything that runs the benchmark's closed loop (``evaluate``, ``simulate``, the floors, the
+env, ``evaluate_policy``) goes through these two; none of them touches the kernel's arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernel, lanes
+from .fuzzy import fuzzy_table
+from .gains import DEFAULT_GAINS, as_gain_array
+from .scenario import Scenario, as_scenario, plant_profile
+from .spec import GAMMA, HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN
+
+__all__ = ["ClosedLoop", "SOURCES", "batch_metrics", "metric_names", "metrics_dict"]
+
+METRIC_NAMES = kernel.METRIC_NAMES
+#: Where the heater command comes from: the gain set's own fuzzy engine, corrections
+#: (phi_p, phi_i, phi_d) given to :meth:`ClosedLoop.advance`, or the heater command itself.
+SOURCES: dict[str, int] = {"fuzzy": kernel.SOURCE_FUZZY, "phi": kernel.SOURCE_PHI, "heater": kernel.SOURCE_HEATER}
+_ACTION_SIZE = {kernel.SOURCE_FUZZY: 0, kernel.SOURCE_PHI: 3, kernel.SOURCE_HEATER: 1}
+_ROW = kernel.ROW
+
+
+def metric_names(mode: str | Scenario) -> tuple[str, ...]:
+    """The metric keys that :func:`~thermal_env.evaluate` returns for ``mode`` (a name or a Scenario)."""
+    if as_scenario(mode).has_disturbance:
+        return METRIC_NAMES
+    return tuple(name for name in METRIC_NAMES if name not in kernel.DISTURBANCE_METRICS)
+
+
+def metrics_dict(row: np.ndarray, mode: str | Scenario) -> dict[str, float]:
+    """A metric row (order ``METRIC_NAMES``) as the dict that ``evaluate`` returns for ``mode``."""
+    return {name: float(row[METRIC_NAMES.index(name)]) for name in metric_names(mode)}
+
+
+def batch_metrics(gains: np.ndarray, mode: str | Scenario = "nominal") -> np.ndarray:
+    """Whole fuzzy-PID episodes for the rows of ``gains`` (n, 8): the metrics, (n, len(METRIC_NAMES))."""
+    profile = plant_profile(as_scenario(mode))
+    out = np.empty((gains.shape[0], len(METRIC_NAMES)))
+    lanes.run_batch(gains, fuzzy_table(), profile.coefficients, profile.delay_samples, profile.segment_split, out)
+    return out
+
+
+class ClosedLoop:
+    """One episode of the benchmark's closed loop, advanced sample by sample.
+
+    Parameters
+    ----------
+    mode : str or Scenario
+        The process (``"nominal"``, ``"disturbance"``, ``"composite"``, ``"drift"`` or any
+        :class:`~thermal_env.Scenario`).
+    gains : GainSet, mapping or array of 8 numbers, optional
+        The fuzzy PID's gain set (``DEFAULT_GAINS``). With ``source="phi"`` only the base
+        gains and the output scalings are used; with ``"heater"`` none.
+    source : {"fuzzy", "phi", "heater"}
+        What sets the heater command (see :data:`SOURCES`).
+    record : bool
+        Keep the trajectory (:meth:`trajectory`).
+
+    Examples
+    --------
+    >>> loop = ClosedLoop("composite", source="heater")
+    >>> loop.advance(10_000, 66.7)
+    10000
+    >>> round(loop.metrics()["settling_time_s"], 1) > 0
+    True
+    """
+
+    def __init__(self, mode: str | Scenario = "nominal", gains=None, *, source: str = "fuzzy", record: bool = False) -> None:
+        if source not in SOURCES:
+            raise ValueError(f"source must be one of {tuple(SOURCES)}, got {source!r}")
+        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
+        self._source = SOURCES[source]
+        self._table = fuzzy_table()
+        self._external = np.zeros((1, 3))
+        self._record = np.empty((1, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
+        self._out = np.empty(len(METRIC_NAMES))
+        self.reset(mode)
+
+    def reset(self, mode: str | Scenario | None = None, noise_c: np.ndarray | None = None) -> None:
+        """Start a new episode, on another scenario if ``mode`` is given.
+
+        ``noise_c`` is the measurement noise added to y before the controller sees it, one
+        value per sample (N,), in degC; the metrics are always those of the true y.
+        """
+        if mode is not None:
+            self.scenario = as_scenario(mode)
+            self._profile = plant_profile(self.scenario)
+            self._state = np.empty(kernel.state_size(self._profile.delay_samples))
+        if noise_c is None:
+            self._noise = np.empty((0, 0))
+        else:
+            noise = np.asarray(noise_c, dtype=float)
+            if noise.shape != (N_SAMPLES,) or not np.all(np.isfinite(noise)):
+                raise ValueError(f"noise_c must be {N_SAMPLES} finite numbers (degC), got shape {noise.shape}")
+            self._noise = noise.reshape(1, N_SAMPLES)
+        p = self._profile
+        kernel.init_state(self._state, 1, self.gains.reshape(1, 8), 0, 1, p.delay_samples, p.segment_split, self._noise)
+
+    def advance(self, n_steps: int = 1, action=None) -> int:
+        """Run ``n_steps`` samples (fewer at the horizon) and return how many ran.
+
+        ``action`` is held over them: (phi_p, phi_i, phi_d) in [-1, 1] with ``source="phi"``,
+        the heater command u in [0, 200] with ``source="heater"``, nothing with ``"fuzzy"``.
+        """
+        size = _ACTION_SIZE[self._source]
+        if size:
+            if action is None:
+                raise ValueError("action is required: phi (3 numbers) for source 'phi', u for source 'heater'")
+            self._external[0, :size] = action
+            if self._source == kernel.SOURCE_HEATER and not U_MIN <= self._external[0, 0] <= U_MAX:
+                raise ValueError(f"the heater command must be in [{U_MIN:g}, {U_MAX:g}], got {action!r}")
+        return kernel.advance(self._state, self._table, self._profile.coefficients, self._noise, self._external,
+                              self._record, n_steps, self._source)
+
+    def _get(self, name: str) -> float:
+        return float(self._state[_ROW[name]])
+
+    @property
+    def k(self) -> int:
+        """The next sample to run (N once the episode is over)."""
+        return int(self._state[_ROW["k"]])
+
+    @property
+    def y(self) -> float:
+        """The true temperature rise y_k (degC) at the next sample, before any measurement noise."""
+        return self._get("y")
+
+    @property
+    def done(self) -> bool:
+        return self.k >= N_SAMPLES
+
+    @property
+    def cost(self) -> float:
+        """J so far: ITAE + GAMMA ISU over the samples run."""
+        return self._get("itae") + GAMMA * self._get("isu")
+
+    def observation(self) -> tuple[float, float, float, float, float]:
+        """``(e, ec, integral, u_prev, t / H)`` at the next sample, as the env observes them."""
+        e = self._get("e")
+        ec = (e - self._get("e_prev")) / SAMPLE_TIME_S
+        return e, ec, self._get("integral"), self._get("u"), self.k * SAMPLE_TIME_S / HORIZON_S
+
+    def metrics(self) -> dict[str, float]:
+        """The metrics of SPEC section 5 over the whole episode (call when :attr:`done`)."""
+        kernel.finalise(self._state, 1, 0, self._out)
+        return metrics_dict(self._out, self.scenario)
+
+    def trajectory(self) -> dict[str, np.ndarray]:
+        """The recorded rows ``y, u, e, kp, ki, kd`` of the samples run so far (``record=True``)."""
+        if self._record.size == 0:
+            raise ValueError("this ClosedLoop was built with record=False")
+        return {name: self._record[0, row, : self.k] for row, name in enumerate(kernel.TRAJ_NAMES)}
