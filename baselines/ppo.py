@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION
+from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION, Scenario, evaluate_policy
 from thermal_env.env import ACTION_TYPES, ThermalFOPDTEnv
 
 __all__ = ["PPOConfig", "TrainedAgent", "train", "load_or_train", "evaluate_agent", "default_config", "DEFAULT_DIR",
@@ -212,14 +212,11 @@ def load_or_train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = 
     return train(config, root, progress)
 
 
-def evaluate_agent(agent: TrainedAgent, mode: str = "nominal") -> dict[str, float]:
+def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dict[str, float]:
     """Run the agent deterministically for one episode in ``mode``; the metrics of ``evaluate``."""
-    env = make_env(agent.config, mode)
-    obs, _ = env.reset(seed=agent.config.seed)
-    while True:
-        obs, _, terminated, truncated, info = env.step(agent.act(obs))
-        if terminated or truncated:
-            return info["metrics"]
+    config = agent.config
+    return evaluate_policy(agent.act, mode, action_type=config.action_type, gains=np.array(config.base_gains),
+                           control_interval_s=config.control_interval_s, seed=config.seed)
 
 
 def _progress_callback(total: int, enabled: bool):
