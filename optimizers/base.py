@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Optimizer", "Result", "as_generator", "as_bounds"]
+__all__ = ["Optimizer", "Result", "as_generator", "as_bounds", "positive_int"]
 
 
 def as_generator(seed=None) -> np.random.Generator:
@@ -68,6 +68,8 @@ class Result:
         Best-so-far objective value after each evaluation.
     message : str
         Why the run stopped.
+    success : bool
+        Whether the run used its whole budget (as ``scipy.optimize``: the run ended as planned).
     info : dict
         Algorithm-specific facts (for LMPSO: the iterations at which the Levy mutation fired).
     """
@@ -78,6 +80,7 @@ class Result:
     nit: int
     history: np.ndarray
     message: str
+    success: bool = True
     info: dict = field(default_factory=dict)
 
 
@@ -93,8 +96,9 @@ class Optimizer:
     popsize : int
         Points per batch (default 20, the paper's population).
     max_iter : int
-        Batches in a run (default 30, the paper's iterations). :meth:`minimize` sets it from
-        the budget.
+        Batches in a run driven by ``ask``/``tell`` (default 30, the paper's iterations).
+        :meth:`minimize` plans its run from the budget instead (``planned_iter``) and leaves
+        ``max_iter`` as given.
     """
 
     name = "base"
@@ -102,8 +106,11 @@ class Optimizer:
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
         self.lower, self.upper = as_bounds(bounds)
         self.dim = self.lower.size
-        self.popsize = _positive_int("popsize", popsize)
-        self.max_iter = _positive_int("max_iter", max_iter)
+        self.popsize = positive_int("popsize", popsize)
+        self.max_iter = positive_int("max_iter", max_iter)
+        #: Batches of the current run: ``max_iter``, or ceil(budget / popsize) inside :meth:`minimize`.
+        #: Schedules (IPSO's inertia) and budget-aware references read this.
+        self.planned_iter = self.max_iter
         self.rng = as_generator(seed)
         self.width = self.upper - self.lower
         self.nfev = 0
@@ -171,8 +178,8 @@ class Optimizer:
 
     def stop(self) -> str | None:
         """Why the run should stop, or None while it should go on."""
-        if self.nit >= self.max_iter:
-            return f"max_iter reached ({self.max_iter} batches, {self.nfev} evaluations)"
+        if self.nit >= self.planned_iter:
+            return f"max_iter reached ({self.planned_iter} batches, {self.nfev} evaluations)"
         return None
 
     @property
@@ -188,16 +195,19 @@ class Optimizer:
         """
         if budget is None:
             budget = self.popsize * self.max_iter
-        budget = _positive_int("budget", budget)
+        budget = positive_int("budget", budget)
         if budget < self.popsize:
             raise ValueError(f"budget must be at least one batch (popsize = {self.popsize}), got {budget}")
         if self.nfev:
             raise RuntimeError("minimize() must start from a fresh optimiser")
-        self.max_iter = math.ceil(budget / self.popsize)
-        while self.nfev < budget:
-            X = self.ask()[: budget - self.nfev]
-            self.tell(X, f(X))
-        self._finish()
+        self.planned_iter = math.ceil(budget / self.popsize)
+        try:
+            while self.nfev < budget:
+                X = self.ask()[: budget - self.nfev]
+                self.tell(X, f(X))
+        finally:
+            # also when f raises: an algorithm's worker thread or file must not outlive the run
+            self._finish()
         return Result(
             x=self.x_best.copy(),
             fun=self.f_best,
@@ -205,11 +215,13 @@ class Optimizer:
             nit=self.nit,
             history=self.history,
             message=f"budget exhausted ({budget} evaluations)",
+            success=True,
             info=self._info(),
         )
 
 
-def _positive_int(name: str, value) -> int:
+def positive_int(name: str, value) -> int:
+    """``value`` as an int, or a ValueError naming ``name`` unless it is an integer >= 1."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
     return int(value)

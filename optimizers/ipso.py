@@ -30,7 +30,7 @@ class IPSO(SwarmOptimizer):
 
     def inertia(self) -> float:
         """The inertia of the next move."""
-        return linear_inertia(self.nit, self.max_iter, self.w_max, self.w_min)
+        return linear_inertia(self.nit, self.planned_iter, self.w_max, self.w_min)
 
     def _move(self) -> None:
         self._velocity_step(self.inertia(), self.c1, self.c2, self.g)

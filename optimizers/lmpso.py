@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import _positive_int
+from .base import positive_int
 from .ipso import IPSO
 from .levy import levy_steps
 
@@ -71,7 +71,7 @@ class LMPSO(IPSO):
             raise ValueError(f"alpha must be a finite number > 0, got {alpha!r}")
         if not (0.0 < elite_fraction <= 1.0):
             raise ValueError(f"elite_fraction must be in (0, 1], got {elite_fraction!r}")
-        self.stagnation_iters = _positive_int("stagnation_iters", stagnation_iters)
+        self.stagnation_iters = positive_int("stagnation_iters", stagnation_iters)
         self.beta, self.alpha = float(beta), float(alpha)
         self.elite_size = max(1, int(round(elite_fraction * popsize)))
         self.levy_triggers: list[int] = []

@@ -135,10 +135,10 @@ class NGOpt(Optimizer):
         import nevergrad as ng
 
         with self._random:
-            if self._opt is None:  # built here: the budget is known once minimize() has set max_iter
+            if self._opt is None:  # built here: the budget is known once minimize() has planned the run
                 param = ng.p.Array(shape=(self.dim,), lower=self.lower, upper=self.upper)
                 param.random_state = np.random.RandomState(int(self.rng.integers(2**32)))
-                self._opt = ng.optimizers.NGOpt(parametrization=param, budget=self.popsize * self.max_iter,
+                self._opt = ng.optimizers.NGOpt(parametrization=param, budget=self.popsize * self.planned_iter,
                                                 num_workers=self.popsize)
             self._candidates = [self._opt.ask() for _ in range(self.popsize)]
         return np.array([c.value for c in self._candidates])

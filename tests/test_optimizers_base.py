@@ -179,3 +179,31 @@ def test_no_warnings_on_a_normal_run():
         warnings.simplefilter("error")
         for name in NAMES:
             optimizers.get(name)(BOX_8D, seed=0).minimize(sphere, 600)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_minimize_leaves_max_iter_alone_and_reports_success(name):
+    opt = optimizers.get(name)(BOX_8D, seed=0, max_iter=7)
+    result = opt.minimize(sphere, 600)  # ngopt needs 600 here (docs/optimizers.md)
+    assert opt.max_iter == 7 and opt.planned_iter == 30
+    assert result.success and result.nfev == 600
+
+
+@pytest.mark.parametrize("name", ["de", "pyswarms"])
+def test_an_objective_that_raises_leaves_no_worker_thread(name):
+    import threading
+
+    if name == "pyswarms":
+        pytest.importorskip("pyswarms")
+    before = threading.active_count()
+    calls = []
+
+    def failing(X):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("the plant is on fire")
+        return sphere(X)
+
+    with pytest.raises(RuntimeError, match="on fire"):
+        optimizers.get(name)(BOX_8D, seed=0).minimize(failing, 600)
+    assert threading.active_count() == before
