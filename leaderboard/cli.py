@@ -21,10 +21,16 @@ def _parse_gains(text: str | None) -> GainSet:
     if path.suffix == ".json" or path.is_file():
         if not path.is_file():
             raise ValueError(f"--gains: no such JSON file {text!r}")
-        data = json.loads(path.read_text())
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"--gains: {text} is not valid JSON ({err})") from None
         if isinstance(data, dict) and "gains" in data:
             data = data["gains"]
-        return GainSet.from_array(as_gain_array(data))
+        try:
+            return GainSet.from_array(as_gain_array(data))
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"--gains: {text}: {err}") from None
     numbers = [part for part in text.replace(",", " ").split() if part]
     try:
         values = [float(part) for part in numbers]
@@ -32,7 +38,10 @@ def _parse_gains(text: str | None) -> GainSet:
         raise ValueError(f"--gains must be 8 numbers ({', '.join(GAIN_NAMES)}) or a JSON file, got {text!r}") from None
     if len(values) != 8:
         raise ValueError(f"--gains must be 8 numbers ({', '.join(GAIN_NAMES)}), got {len(values)}")
-    return GainSet.from_array(values)
+    try:
+        return GainSet.from_array(values)
+    except ValueError as err:
+        raise ValueError(f"--gains: {err}") from None
 
 
 def _modes(mode: str) -> tuple[str, ...]:
@@ -116,18 +125,16 @@ def _seed_list(text: str) -> list[int]:
 def cmd_tune(args: argparse.Namespace) -> int:
     import optimizers
 
-    from .runner import OBJECTIVES, objective_function
+    from .runner import objective_function
 
-    if args.optimizer not in optimizers.available():
-        raise ValueError(f"--optimizer must be one of {optimizers.available()}, got {args.optimizer!r}")
     if args.budget < 1:
         raise ValueError(f"--budget must be >= 1, got {args.budget}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    if args.mode not in OBJECTIVES:
-        raise ValueError(f"--mode must be one of {tuple(OBJECTIVES)} for tuning, got {args.mode!r}")
-    objective = args.mode
+    objective = args.objective
     opt = optimizers.get(args.optimizer)(GainSet.bounds(), seed=args.seed)
+    if args.budget < opt.popsize:
+        raise ValueError(f"--budget must be at least one batch ({opt.popsize} evaluations), got {args.budget}")
     result = opt.minimize(objective_function(objective), args.budget)
     gains = GainSet.from_array(result.x)
     rows = {mode: thermal_env.evaluate(gains, mode) for mode in MODES}
@@ -139,6 +146,17 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print(f"{args.optimizer}, seed {args.seed}, {args.budget} evaluations of the {objective} cost: best {result.fun:.6g}")
         print("gains: " + ", ".join(f"{k}={v:.6g}" for k, v in gains.as_dict().items()))
         print(_format_table(rows))
+    return 0
+
+
+def cmd_optimizers(args: argparse.Namespace) -> int:
+    import optimizers
+
+    names = optimizers.available()
+    width = max(len(name) for name in names)
+    for name in names:
+        doc = (optimizers.get(name).__doc__ or "").strip().splitlines()
+        print(f"{name:<{width}}  {doc[0] if doc else ''}")
     return 0
 
 
@@ -176,37 +194,49 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    import optimizers
+
+    from .runner import OBJECTIVES
+
     parser = argparse.ArgumentParser(prog="thermal-bench", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {thermal_env.__version__} ({thermal_env.VERSION})")
     sub = parser.add_subparsers(dest="command", required=True)
     ev = sub.add_parser("evaluate", help="score a gain set in one or all modes")
     ev.add_argument("--gains", help=f"8 numbers ({' '.join(GAIN_NAMES)}) or a JSON file; default: DEFAULT_GAINS")
-    ev.add_argument("--mode", default="all", choices=(*MODES, "all"), help="mode to evaluate (default: all)")
+    ev.add_argument("--mode", default="all", choices=(*MODES, "all"), help="plant mode to evaluate (default: all)")
     ev.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ev.set_defaults(func=cmd_evaluate)
 
     tr = sub.add_parser("train-ppo", help="train (or reuse) the PPO agents; needs the 'rl' extra")
-    tr.add_argument("--action-type", default="both", choices=("gains", "heater", "both"))
+    tr.add_argument("--action-type", default="both", choices=("gains", "heater", "both"),
+                    help="what the agent drives: the fuzzy corrections, the heater, or both agents (default: both)")
     tr.add_argument("--timesteps", type=int, help="training steps (default: baselines.ppo.default_config's)")
     tr.add_argument("--tiny", action="store_true", help="a few seconds of training, for smoke tests")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
     tr.add_argument("--out", default=str(Path("results") / "ppo"), help="model cache directory (default: results/ppo)")
     tr.add_argument("--retrain", action="store_true", help="train even if a model for this config is cached")
-    tr.add_argument("--json", action="store_true")
+    tr.add_argument("--json", action="store_true", help="print JSON instead of tables")
     tr.set_defaults(func=cmd_train_ppo)
 
     tu = sub.add_parser("tune", help="one optimiser run on the benchmark objective; prints the gains and metrics")
-    tu.add_argument("--optimizer", default="lmpso", help="a name from optimizers.available() (default: lmpso)")
-    tu.add_argument("--seed", type=int, default=0)
-    tu.add_argument("--mode", default="nominal", help="objective: nominal (the paper's) or robust (mean of 3 modes)")
+    tu.add_argument("--optimizer", default="lmpso", choices=optimizers.available(),
+                    help="a registered optimiser, see 'thermal-bench optimizers' (default: lmpso)")
+    tu.add_argument("--seed", type=int, default=0, help="the optimiser's seed, >= 0 (default: 0)")
+    tu.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
+                    help="nominal (the paper's cost) or robust (mean cost of nominal, disturbance, composite)")
     tu.add_argument("--budget", type=int, default=600, help="objective evaluations (default: 600, the paper's)")
-    tu.add_argument("--json", action="store_true")
+    tu.add_argument("--json", action="store_true", help="print JSON instead of a table")
     tu.set_defaults(func=cmd_tune)
+
+    op = sub.add_parser("optimizers", help="list the registered optimisers, one line each")
+    op.set_defaults(func=cmd_optimizers)
 
     lb = sub.add_parser("leaderboard", help="rank every optimiser and baseline; writes --out (default: results)")
     lb.add_argument("--out", default="results", help="output directory (default: results)")
     lb.add_argument("--seeds", help="number of seeds (default 30; 3 with --quick) or a list like 0,3,7")
     lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
-    lb.add_argument("--objective", default="nominal", choices=("nominal", "robust"))
+    lb.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
+                    help="what the optimisers tune for: nominal or robust (default: nominal)")
     lb.add_argument("--optimizers", help="comma-separated subset of optimizers.available() (default: all)")
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
@@ -226,8 +256,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except ValueError as err:
-        parser.error(str(err))
-    return 2
+        # The message names the argument (the commands prefix it, the library names its parameter);
+        # no usage line: it is not a syntax error.
+        print(f"{parser.prog} {args.command}: error: {err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

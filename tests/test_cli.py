@@ -29,16 +29,52 @@ def test_evaluate_table_lists_every_mode(capsys):
 @pytest.mark.parametrize("gains, message", [("1 2", "--gains must be 8 numbers"), ("1 0 0 0 0 0 0 -1", "kud must be"),
                                             ("missing.json", "no such JSON file")])
 def test_bad_gains_name_the_argument(capsys, gains, message):
-    with pytest.raises(SystemExit):
-        main(["evaluate", "--gains", gains])
-    assert message in capsys.readouterr().err
+    assert main(["evaluate", "--gains", gains]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "--gains" in err and "usage:" not in err
 
 
 def test_json_file_with_unknown_key(tmp_path, capsys):
     path = tmp_path / "g.json"
     path.write_text(json.dumps({"kp0": 1, "ki0": 0, "kd0": 0, "kz": 3}))
-    with pytest.raises(SystemExit):
-        main(["evaluate", "--gains", str(path)])
+    assert main(["evaluate", "--gains", str(path)]) == 2
     assert "unknown keys ['kz']" in capsys.readouterr().err
+    path.write_text("{not json")
+    assert main(["evaluate", "--gains", str(path)]) == 2
+    assert f"--gains: {path} is not valid JSON" in capsys.readouterr().err
     path.write_text(json.dumps([1, 0.01, 10, 0, 0, 0, 0, 0]))
     assert main(["evaluate", "--gains", str(path), "--mode", "nominal"]) == 0
+
+
+def test_version_and_optimizer_listing(capsys):
+    import optimizers
+    import thermal_env
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0 and thermal_env.__version__ in capsys.readouterr().out
+    assert main(["optimizers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines] == optimizers.available() and all(len(line.split()) > 1 for line in lines)
+
+
+def test_tune_takes_objective_not_mode(capsys):
+    assert main(["tune", "--optimizer", "random", "--objective", "nominal", "--budget", "20", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["objective"] == "nominal"
+    with pytest.raises(SystemExit):
+        main(["tune", "--mode", "nominal"])
+    with pytest.raises(SystemExit):
+        main(["tune", "--objective", "composite"])  # not an objective: argparse lists the choices
+    assert "invalid choice" in capsys.readouterr().err
+    assert main(["tune", "--optimizer", "pso", "--budget", "5"]) == 2
+    assert "--budget must be at least one batch" in capsys.readouterr().err
+
+
+def test_every_flag_has_help():
+    from leaderboard.cli import build_parser
+
+    parser = build_parser()
+    subparsers = next(a for a in parser._actions if a.choices and isinstance(a.choices, dict)).choices
+    for name, sub in subparsers.items():
+        for action in sub._actions:
+            assert action.help, f"{name} {action.option_strings} has no help text"

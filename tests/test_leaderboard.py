@@ -124,23 +124,26 @@ def test_dask_cluster_gives_the_local_results(tmp_path):
 def test_tune_prints_gains_and_metrics(capsys):
     import json
 
-    assert main(["tune", "--optimizer", "pso", "--seed", "0", "--mode", "nominal", "--budget", "40", "--json"]) == 0
+    assert main(["tune", "--optimizer", "pso", "--seed", "0", "--objective", "nominal", "--budget", "40", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["gains"]) == set(GAIN_NAMES) and set(out["metrics"]) == set(MODES)
     assert out["metrics"]["nominal"]["cost"] == pytest.approx(out["fun"], rel=1e-12)
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["tune", "--optimizer", "sa"], "--optimizer must be one of"),
+    (["tune", "--optimizer", "sa"], "argument --optimizer: invalid choice: 'sa'"),
     (["tune", "--budget", "0"], "--budget must be >= 1"),
-    (["tune", "--mode", "drift"], "--mode must be one of"),
+    (["tune", "--objective", "drift"], "argument --objective: invalid choice: 'drift'"),
     (["leaderboard", "--seeds", "x"], "--seeds must be"),
     (["leaderboard", "--optimizers", "pso,sa", "--quiet"], "unknown optimisers"),
     (["leaderboard", "--jobs", "0"], "--jobs must be >= 1"),
 ])
 def test_bad_arguments_name_the_argument(capsys, argv, message):
-    with pytest.raises(SystemExit):
-        main(argv)
+    try:
+        code = main(argv)  # a bad value: an error that names the argument, exit code 2
+    except SystemExit as exit_info:  # a bad choice: argparse's usage error
+        code = exit_info.code
+    assert code == 2
     assert message in capsys.readouterr().err
 
 
@@ -166,7 +169,7 @@ def test_robust_objective_is_the_mean_of_three_modes():
 def test_tune_with_the_robust_objective(capsys):
     import json
 
-    assert main(["tune", "--optimizer", "random", "--mode", "robust", "--budget", "20", "--json"]) == 0
+    assert main(["tune", "--optimizer", "random", "--objective", "robust", "--budget", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     metrics = out["metrics"]
     mean = np.mean([metrics[m]["cost"] for m in ("nominal", "disturbance", "composite")])

@@ -61,5 +61,4 @@ def test_train_ppo_command(tmp_path, capsys):
     assert set(report) == {"heater"}
     assert report["heater"]["env_steps_per_s"] > 0
     assert set(report["heater"]["metrics"]) == {"nominal", "disturbance", "composite", "drift"}
-    with pytest.raises(SystemExit):
-        main(["train-ppo", "--timesteps", "0", "--out", str(tmp_path)])
+    assert main(["train-ppo", "--timesteps", "0", "--out", str(tmp_path)]) == 2
