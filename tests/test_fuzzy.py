@@ -1,5 +1,7 @@
 """F against SPEC section 3, scikit-fuzzy, and the kernel's table."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -34,6 +36,35 @@ def test_rule_table_rows_read_as_in_spec():
     assert [SET_NAMES[i] for i in RULES[2, 6]] == "PB PM PM PM PS PS PB".split()
 
 
+# SPEC section 3's rule tables, copied here as text so that a typo in the project's RULES fails
+# the comparison with scikit-fuzzy (row: e, column: ec, both NB NM NS ZO PS PM PB).
+SPEC_RULE_TEXT = """
+    NB: PB PB PM PM PS ZO ZO   NB: NB NB NM NM NS ZO ZO   NB: PS NS NB NB NB NM PS
+    NM: PB PB PM PS PS ZO NS   NM: NB NB NM NS NS ZO ZO   NM: PS NS NB NM NM NS ZO
+    NS: PM PM PM PS ZO NS NS   NS: NB NM NS NS ZO PS PS   NS: ZO NS NM NM NS NS ZO
+    ZO: PM PM PS ZO NS NM NM   ZO: NM NM NS ZO PS PM PM   ZO: ZO NS NS NS NS NS ZO
+    PS: PS PS ZO NS NS NM NM   PS: NM NS ZO PS PS PM PB   PS: ZO ZO ZO ZO ZO ZO ZO
+    PM: PS ZO NS NM NM NM NB   PM: ZO ZO PS PS PM PB PB   PM: PB NS PS PS PS PS PB
+    PB: ZO ZO NM NM NM NB NB   PB: ZO ZO PS PM PM PB PB   PB: PB PM PM PM PS PS PB
+"""
+SPEC_SETS = ("NB", "NM", "NS", "ZO", "PS", "PM", "PB")
+
+
+def spec_rules() -> dict[str, dict[tuple[str, str], str]]:
+    """{output: {(e set, ec set): consequent}} parsed from SPEC_RULE_TEXT."""
+    rules = {"dkp": {}, "dki": {}, "dkd": {}}
+    for line in SPEC_RULE_TEXT.strip().splitlines():
+        for output, (e_set, consequents) in zip(rules, re.findall(r"(\w\w):((?:\s+\w\w){7})", line), strict=True):
+            for ec_set, consequent in zip(SPEC_SETS, consequents.split(), strict=True):
+                rules[output][(e_set, ec_set)] = consequent
+    return rules
+
+
+def test_project_rules_are_specs():
+    for o, table in enumerate(spec_rules().values()):
+        assert [[table[(e, ec)] for ec in SPEC_SETS] for e in SPEC_SETS] == [[SET_NAMES[c] for c in row] for row in RULES[o]]
+
+
 def _skfuzzy_system():
     skfuzzy = pytest.importorskip("skfuzzy")
     from skfuzzy import control as ctrl
@@ -41,33 +72,36 @@ def _skfuzzy_system():
     universe = np.round(np.linspace(-3.0, 3.0, 601), 10)
     e = ctrl.Antecedent(universe, "e")
     ec = ctrl.Antecedent(universe, "ec")
-    outputs = [ctrl.Consequent(universe, name, defuzzify_method="centroid") for name in ("dkp", "dki", "dkd")]
-    for var in (e, ec, *outputs):
-        for c, name in zip(range(-3, 4), SET_NAMES, strict=True):
+    outputs = {name: ctrl.Consequent(universe, name, defuzzify_method="centroid") for name in ("dkp", "dki", "dkd")}
+    for var in (e, ec, *outputs.values()):
+        for c, name in zip(range(-3, 4), SPEC_SETS, strict=True):
             var[name] = skfuzzy.trimf(universe, [c - 1, c, c + 1])
-    rules = []
-    for o, out in enumerate(outputs):
-        for i, e_name in enumerate(SET_NAMES):
-            for j, ec_name in enumerate(SET_NAMES):
-                rules.append(ctrl.Rule(e[e_name] & ec[ec_name], out[SET_NAMES[RULES[o, i, j]]]))
+    rules = [
+        ctrl.Rule(e[e_set] & ec[ec_set], outputs[name][consequent])
+        for name, table in spec_rules().items()
+        for (e_set, ec_set), consequent in table.items()
+    ]
     return ctrl.ControlSystemSimulation(ctrl.ControlSystem(rules))
 
 
 def test_against_scikit_fuzzy():
+    # At the 49 set centres exactly one rule fires, fully: F there is that rule's consequent, so
+    # these points test every entry of the three tables. Points on the kink lines (half units),
+    # the edges and corners, outside the universe (clipped) and a few at random cover the rest.
     sim = _skfuzzy_system()
+    centres = np.arange(-3.0, 4.0)
+    grid_e, grid_ec = (a.ravel() for a in np.meshgrid(centres, centres, indexing="ij"))
     rng = np.random.default_rng(1)
-    e_n = rng.uniform(-4.0, 4.0, 500)
-    ec_n = rng.uniform(-4.0, 4.0, 500)
+    e_n = np.concatenate([grid_e, [0.5, -1.5, 2.5, 3.0, -3.0, 4.0, -7.0], rng.uniform(-3.0, 3.0, 8)])
+    ec_n = np.concatenate([grid_ec, [0.5, 1.5, -2.5, -1.3, 0.2, 4.0, 1.0], rng.uniform(-3.0, 3.0, 8)])
     ours = fuzzy_infer(e_n, ec_n)
-    worst = 0.0
     for k in range(e_n.size):
         # scikit-fuzzy gives zero membership outside its universe; SPEC clips inputs.
         sim.input["e"] = float(np.clip(e_n[k], -3, 3))
         sim.input["ec"] = float(np.clip(ec_n[k], -3, 3))
         sim.compute()
         theirs = np.array([sim.output[name] for name in ("dkp", "dki", "dkd")]) / 3.0
-        worst = max(worst, np.abs(theirs - ours[k]).max())
-    assert worst <= 5e-3
+        np.testing.assert_allclose(ours[k], theirs, atol=5e-3, err_msg=f"at e_n={e_n[k]}, ec_n={ec_n[k]}")
 
 
 def test_table_agrees_with_definition():
