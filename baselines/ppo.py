@@ -250,12 +250,10 @@ def _learning_curve(monitor_csv: Path, config: PPOConfig) -> list[list[float]]:
 
 
 def _plot_learning_curve(curve: list[list[float]], path: Path, config: PPOConfig) -> None:
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig = Figure(figsize=(6, 3.5))
+    ax = fig.subplots()
     if curve:
         data = np.array(curve)
         ax.plot(data[:, 0], data[:, 1], ".", alpha=0.5, label="episode")
@@ -270,4 +268,3 @@ def _plot_learning_curve(curve: list[list[float]], path: Path, config: PPOConfig
     ax.set_title(f"PPO learning curve, action_type={config.action_type}, {config.train_mode}")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)

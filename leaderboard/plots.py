@@ -1,31 +1,36 @@
-"""The leaderboard's figures (matplotlib, Agg): convergence, responses, beta sensitivity, final costs."""
+"""The leaderboard's figures: convergence, responses, beta sensitivity, final costs.
+
+Figures are plain ``matplotlib.figure.Figure`` objects saved to PNG: no pyplot state and no
+backend chosen at import, so importing this module changes nothing for the caller.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from thermal_env import simulate  # noqa: E402
-from thermal_env.floors import full_heat_response  # noqa: E402
-from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C  # noqa: E402
+from thermal_env import simulate
+from thermal_env.floors import full_heat_response
+from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs"]
+
+
+def _figure(*grid, figsize, **kwargs):
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*grid, **kwargs)
 
 
 def _save(fig, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> None:
     """Median best-so-far cost vs evaluations, with the interquartile band, per optimiser."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = _figure(figsize=(7.5, 4.5))
     for i, (label, runs) in enumerate(sorted(histories.items())):
         evals = np.arange(1, runs.shape[1] + 1)
         q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
@@ -42,7 +47,7 @@ def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> N
 
 def responses(schemes: dict[str, np.ndarray], mode: str, path: Path, title: str) -> None:
     """Temperature and heater of each scheme's gain set in ``mode``; the full-heat bound dotted."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True, height_ratios=(2, 1))
+    fig, (top, bottom) = _figure(2, 1, figsize=(7.5, 5.5), sharex=True, height_ratios=(2, 1))
     for i, (label, gains) in enumerate(schemes.items()):
         traj = simulate(gains, mode)
         top.plot(traj.t, traj.y, color=f"C{i}", label=label, lw=1.3)
@@ -66,7 +71,7 @@ def responses(schemes: dict[str, np.ndarray], mode: str, path: Path, title: str)
 
 def beta_sensitivity(costs: dict[str, np.ndarray], path: Path) -> None:
     """Final nominal cost of LMPSO for each Levy index, over seeds."""
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = _figure(figsize=(5.5, 4))
     labels = list(costs)
     ax.boxplot([costs[k] for k in labels], tick_labels=labels, showmeans=True)
     ax.set_ylabel("final cost J (nominal)")
@@ -77,12 +82,14 @@ def beta_sensitivity(costs: dict[str, np.ndarray], path: Path) -> None:
 def final_costs(costs: dict[str, np.ndarray], path: Path, floor: float) -> None:
     """Box plot of the final cost of every optimiser over seeds."""
     order = sorted(costs, key=lambda k: np.median(costs[k]))
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    fig, ax = _figure(figsize=(7.5, 4.2))
     ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True)
     ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
     ax.set_yscale("log")
     ax.set_ylabel("final cost J (nominal)")
     ax.set_title("Final cost after the budget, over seeds")
     ax.legend(fontsize=8)
-    plt.setp(ax.get_xticklabels(), rotation=30, ha="right")
+    ax.tick_params(axis="x", labelrotation=30)
+    for label in ax.get_xticklabels():
+        label.set_horizontalalignment("right")
     _save(fig, path)

@@ -11,6 +11,7 @@ same results.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -53,18 +54,20 @@ class RunSpec:
         return f"{self.label}-s{self.seed}-{hashlib.sha256(payload.encode()).hexdigest()[:10]}"
 
 
-_VERSIONS: dict[str, str] = {}
-
-
 def versions() -> dict[str, str]:
     """Versions of the package and of the libraries that shape its numbers."""
-    if not _VERSIONS:
-        for dist in ("thermal-fopdt-bench", "numpy", "numba", "scipy", "cma"):
-            try:
-                _VERSIONS[dist] = importlib.metadata.version(dist)
-            except importlib.metadata.PackageNotFoundError:
-                _VERSIONS[dist] = "none"
-    return dict(_VERSIONS)
+    return dict(_versions())
+
+
+@functools.cache  # built whole before it is stored: two threads never see a half-filled dict
+def _versions() -> tuple[tuple[str, str], ...]:
+    found = []
+    for dist in ("thermal-fopdt-bench", "numpy", "numba", "scipy", "cma"):
+        try:
+            found.append((dist, importlib.metadata.version(dist)))
+        except importlib.metadata.PackageNotFoundError:
+            found.append((dist, "none"))
+    return tuple(found)
 
 
 def objective_function(objective: str):

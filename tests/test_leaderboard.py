@@ -37,7 +37,7 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     board = pd.read_csv(out / "leaderboard.csv")
     for column in ("mode", "rank", "controller", "n", "cost_median", "cost_q1", "cost_q3", "itae_median",
                    "settling_time_s_median", "overshoot_pct_median", "itae_floor_ratio", "settling_floor_ratio",
-                   "p_vs_lmpso", "p_vs_lmpso_holm"):
+                   "reference", "p_vs_ref", "p_vs_ref_holm"):
         assert column in board.columns, column
     assert set(board["mode"]) == set(MODES)
     nominal = board[board["mode"] == "nominal"]

@@ -28,6 +28,8 @@ needs a 100x finer mesh for the same accuracy.
 
 from __future__ import annotations
 
+import functools
+
 import numba
 import numpy as np
 
@@ -180,11 +182,11 @@ def fuzzy_infer(e_n, ec_n) -> np.ndarray:
     return phi.reshape(e_arr.shape + (3,))
 
 
-_TABLE: list[np.ndarray] = []
 _N_NODES = 6 * TABLE_NODES_PER_UNIT + 1
 _PARTS = 6  # numbers per node: three numerators, three denominators
 
 
+@functools.cache
 def fuzzy_table() -> np.ndarray:
     """The centroid parts tabulated for :func:`lookup`, computed once per process (~0.2 s).
 
@@ -193,17 +195,15 @@ def fuzzy_table() -> np.ndarray:
     entry ``o`` (0, 1, 2) holds a third of output *o*'s centroid numerator and ``3 + o``
     its denominator.
     """
-    if not _TABLE:
-        nodes = np.linspace(-3.0, 3.0, _N_NODES)
-        grid_e, grid_ec = np.meshgrid(nodes, nodes, indexing="ij")
-        parts = _parts_many(grid_e.ravel(), grid_ec.ravel(), RULES, OUTPUT_GRID)
-        table = np.empty((nodes.size * nodes.size, _PARTS))
-        table[:, 0:3] = parts[:, 0::2] / 3.0
-        table[:, 3:6] = parts[:, 1::2]
-        table = table.reshape(-1)
-        table.setflags(write=False)
-        _TABLE.append(table)
-    return _TABLE[0]
+    nodes = np.linspace(-3.0, 3.0, _N_NODES)
+    grid_e, grid_ec = np.meshgrid(nodes, nodes, indexing="ij")
+    parts = _parts_many(grid_e.ravel(), grid_ec.ravel(), RULES, OUTPUT_GRID)
+    table = np.empty((nodes.size * nodes.size, _PARTS))
+    table[:, 0:3] = parts[:, 0::2] / 3.0
+    table[:, 3:6] = parts[:, 1::2]
+    table = table.reshape(-1)
+    table.setflags(write=False)
+    return table
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")

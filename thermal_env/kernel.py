@@ -14,7 +14,7 @@ At each sample *k* the loop (SPEC sections 1, 4 and 5)
 The state of L episodes run side by side is one flat array: a row of L numbers for each
 name in :data:`LAYOUT` (the eight gains, the clock, the loop state, the running metrics and
 the fuzzy lookup's scratch), then the dead-time line, d + 1 rows of L. One episode is the
-case L = 1 of the same layout. :func:`_loop` is the only loop; it runs each sample in passes
+case L = 1 of the same layout. :func:`step_lanes` is the only loop; it runs each sample in passes
 over the L episodes (the fuzzy triangles, the table loads, the settling trackers, then the
 PID law, the costs and the plant), the order in which LLVM vectorises it over episodes.
 :func:`advance` is its one-episode entry point (the env, ``simulate``, the floors,
@@ -261,7 +261,7 @@ def _command(S, L, lane, source, external):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _loop(L, S, table, plant, noise, external, record, n_steps, source, noisy, recording):
+def step_lanes(L, S, table, plant, noise, external, record, n_steps, source, noisy, recording):
     """Advance the L episodes of ``S`` by ``n_steps`` samples (stops at the horizon N).
 
     ``plant`` is a (4, N) array of a, b1, b2, w; ``noise`` (L, N) or empty; ``external``
@@ -346,9 +346,9 @@ def _loop(L, S, table, plant, noise, external, record, n_steps, source, noisy, r
 def advance(S, table, plant, noise, external, record, n_steps, source):
     """Advance one episode (the layout with L = 1) by ``n_steps`` samples; returns the samples run.
 
-    ``noise`` is (1, N) or (0, 0), ``record`` (1, 6, N) or (0, 0, 0); see :func:`_loop`.
+    ``noise`` is (1, N) or (0, 0), ``record`` (1, 6, N) or (0, 0, 0); see :func:`step_lanes`.
     """
-    return _loop(1, S, table, plant, noise, external, record, n_steps, source, noise.size > 0, record.size > 0)
+    return step_lanes(1, S, table, plant, noise, external, record, n_steps, source, noise.size > 0, record.size > 0)
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -1,7 +1,7 @@
 """The batch evaluator: the kernel's loop compiled for 16, 8 and 4 episodes side by side.
 
 :func:`run_batch` cuts a batch into groups (:func:`split_batch`) and runs each group through
-:func:`thermal_env.kernel._loop` with the lane width L, the fuzzy source and no noise as
+:func:`thermal_env.kernel.step_lanes` with the lane width L, the fuzzy source and no noise as
 compile-time constants, so that LLVM vectorises the arithmetic over episodes; a last single
 episode runs through :func:`thermal_env.kernel.advance`. Every group gives the numbers that
 one episode alone gives, to the last bit (the tests check it).
@@ -34,7 +34,7 @@ def _group(L, S, gains, first, n_lanes, table, plant, delay, split, out):
     no_external = np.empty((0, 0))
     no_record = np.empty((0, 0, 0))
     kernel.init_state(S, L, gains, first, n_lanes, delay, split, no_noise)
-    kernel._loop(L, S, table, plant, no_noise, no_external, no_record, N_SAMPLES, kernel.SOURCE_FUZZY, False, False)
+    kernel.step_lanes(L, S, table, plant, no_noise, no_external, no_record, N_SAMPLES, kernel.SOURCE_FUZZY, False, False)
     for lane in range(n_lanes):
         kernel.finalise(S, L, lane, out[first + lane])
 

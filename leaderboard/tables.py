@@ -1,0 +1,127 @@
+"""The run records as tables: ``runs_table``, ``mode_table`` and the cell formatting that
+the general report (``report.py``) and the paper's material (``paper.py``) share."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES, physical_floor
+
+from . import stats
+from .plan import is_beta_variant
+
+__all__ = ["runs_table", "mode_table", "TABLE_METRICS"]
+
+TABLE_METRICS = ("cost", "itae", "settling_time_s", "overshoot_pct")
+
+
+def runs_table(records: list[dict]) -> pd.DataFrame:
+    """One row per (controller, seed, mode): every metric, the gain set, budget, time, versions."""
+    rows = []
+    for rec in records:
+        spec = rec["spec"]
+        base = {
+            "controller": spec["label"], "kind": spec["kind"], "name": spec["name"], "seed": spec["seed"],
+            "objective": spec["objective"], "budget": spec["budget"], "status": rec["status"], "error": rec["error"],
+        }
+        gains = rec.get("gains") or [math.nan] * 8
+        tail = {**{f"gain_{n}": g for n, g in zip(GAIN_NAMES, gains, strict=True)},
+                "wall_time_s": rec["wall_time_s"], "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
+                "config_hash": rec["key"]}
+        for mode in MODES:
+            metrics = (rec.get("metrics") or {}).get(mode, {})
+            rows.append({**base, "mode": mode, **{m: metrics.get(m, math.nan) for m in METRIC_NAMES}, **tail})
+    table = pd.DataFrame(rows)
+    order = {"optimizer": 0, "baseline": 1, "ppo": 2}
+    table["_kind"] = table["kind"].map(order)
+    table["_mode"] = table["mode"].map({m: i for i, m in enumerate(MODES)})
+    table = table.sort_values(["_kind", "controller", "seed", "_mode"]).drop(columns=["_kind", "_mode"])
+    return table.reset_index(drop=True)
+
+
+def fmt(value: float) -> str:
+    if not np.isfinite(value):
+        return "inf" if value > 0 else ("nan" if np.isnan(value) else "-inf")
+    if abs(value) >= 1e4:
+        return f"{value:,.0f}"
+    return f"{value:.4g}" if abs(value) >= 1 else f"{value:.3g}"
+
+
+def cell(med: float, q1: float, q3: float, n: int) -> str:
+    """``median [q1, q3]``, or the value alone for a single run."""
+    if n == 1:
+        return fmt(med)
+    return f"{fmt(med)} [{fmt(q1)}, {fmt(q3)}]"
+
+
+def summary_cell(row: pd.Series, metric: str) -> str:
+    return cell(row[f"{metric}_median"], row[f"{metric}_q1"], row[f"{metric}_q3"], row["n"])
+
+
+def values_cell(values: np.ndarray) -> str:
+    return cell(*stats.summarise(values), len(values))
+
+
+def ok_runs(runs: pd.DataFrame, controller: str, mode: str) -> pd.DataFrame:
+    """The successful runs of ``controller`` in ``mode``."""
+    return runs[(runs["controller"] == controller) & (runs["mode"] == mode) & (runs["status"] == "ok")]
+
+
+def main_experiment(runs: pd.DataFrame) -> pd.DataFrame:
+    """All runs but the beta-sensitivity variants of LMPSO."""
+    return runs[~runs["controller"].map(is_beta_variant)]
+
+
+def p_text(p: float) -> str:
+    if not np.isfinite(p):
+        return "n/a"
+    return f"{p:.1e}" if p < 1e-3 else f"{p:.3f}"
+
+
+def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso") -> pd.DataFrame:
+    """The leaderboard of one mode: one row per controller (main experiment only)."""
+    data = main_experiment(runs)
+    data = data[data["mode"] == mode]
+    floor = physical_floor(mode)
+    ok = data[data["status"] == "ok"]
+    optimizer_costs = {c: g["cost"].to_numpy() for c, g in ok[ok["kind"] == "optimizer"].groupby("controller")}
+    ref = optimizer_costs.get(reference, np.array([]))
+    others = {c: v for c, v in optimizer_costs.items() if c != reference}
+    raw = stats.mann_whitney_vs(ref, others)
+    adjusted = stats.holm(raw)
+    rows = []
+    for controller, group in data.groupby("controller"):
+        good = group[group["status"] == "ok"]
+        row = {"mode": mode, "controller": controller, "kind": group["kind"].iloc[0], "n": len(good),
+               "n_failed": int((group["status"] != "ok").sum())}
+        for metric in (*TABLE_METRICS, "peak_deviation", "recovery_time_s"):
+            med, q1, q3 = stats.summarise(good[metric].to_numpy())
+            row[f"{metric}_median"], row[f"{metric}_q1"], row[f"{metric}_q3"] = med, q1, q3
+        row["itae_floor_ratio"] = row["itae_median"] / floor["itae"]
+        row["settling_floor_ratio"] = row["settling_time_s_median"] / floor["settling_time_s"]
+        row["reference"] = reference
+        row["p_vs_ref"] = raw.get(controller, np.nan)
+        row["p_vs_ref_holm"] = adjusted.get(controller, np.nan)
+        rows.append(row)
+    table = pd.DataFrame(rows).sort_values(["cost_median", "controller"]).reset_index(drop=True)
+    table.insert(0, "rank", np.arange(1, len(table) + 1))
+    return table
+
+
+def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def median_run(runs: pd.DataFrame, controller: str) -> pd.Series:
+    """The run of ``controller`` whose nominal cost is the median (lower middle for even n)."""
+    ordered = ok_runs(runs, controller, "nominal").sort_values(["cost", "seed"])
+    return ordered.iloc[(len(ordered) - 1) // 2]
+
+
+def run_gains(row: pd.Series) -> np.ndarray:
+    return row[[f"gain_{n}" for n in GAIN_NAMES]].to_numpy(dtype=float)
