@@ -13,7 +13,7 @@ from .spec import SAMPLE_TIME_S, SETPOINT_C, U_MAX, U_MIN
 __all__ = ["FuzzyPIDController", "ENGINES"]
 
 #: ``"table"`` is the benchmark's own tabulated F (what ``evaluate`` runs, within 6.9e-4 of the
-#: definition); ``"exact"`` is the definition itself, SPEC section 3 (about 0.1 ms a call).
+#: definition); ``"exact"`` is the definition itself, SPEC section 3 (about 20 us a call).
 ENGINES: tuple[str, ...] = ("table", "exact")
 
 
