@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gains import as_gain_array
-from .loop import METRIC_NAMES, ClosedLoop, batch_metrics, metric_names
+from .loop import METRIC_NAMES, ClosedLoop, batch_metrics, metric_names, metrics_dict
 from .scenario import Scenario
 from .spec import N_SAMPLES, SAMPLE_TIME_S
 
@@ -59,8 +59,7 @@ def evaluate(gains, mode: str | Scenario = "nominal") -> dict[str, float]:
     >>> evaluate(DEFAULT_GAINS, slow)["cost"] > evaluate(DEFAULT_GAINS)["cost"]
     True
     """
-    out = batch_metrics(as_gain_array(gains)[None, :], mode)
-    return {name: float(out[0, METRIC_NAMES.index(name)]) for name in metric_names(mode)}
+    return metrics_dict(batch_metrics(as_gain_array(gains)[None, :], mode)[0], mode)
 
 
 @dataclass(frozen=True)
