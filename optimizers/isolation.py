@@ -5,6 +5,12 @@ pycma and pyswarms draw from ``np.random`` (the global ``RandomState``). Inside
 ``seed``; on leaving, the user's global state is put back untouched. Runs are therefore
 reproducible per seed and invisible to any other code that uses ``np.random``.
 
+The global state is one per process, so two threads must not both hold theirs at once (on a
+multi-threaded Dask worker, two CMA-ES runs would otherwise draw from each other's state):
+every such context holds :data:`GLOBAL_RANDOM_LOCK` from entering to leaving. The lock is
+re-entrant, and other code that reseeds ``np.random`` while such optimisers run in other
+threads (stable-baselines3's ``set_random_seed``, say) should hold it too.
+
 :class:`CallbackDriven` turns a library that insists on calling the objective itself
 (scipy's ``differential_evolution``, pyswarms) into ask/tell: the library runs in a worker
 thread whose objective hands each batch to ``ask`` and waits for ``tell``. Only one of the two
@@ -21,7 +27,10 @@ import numpy as np
 
 from .base import Optimizer
 
-__all__ = ["PrivateGlobalRandom", "CallbackDriven"]
+__all__ = ["PrivateGlobalRandom", "CallbackDriven", "GLOBAL_RANDOM_LOCK"]
+
+#: Held by every :class:`PrivateGlobalRandom` while its state is numpy's global one.
+GLOBAL_RANDOM_LOCK = threading.RLock()
 
 
 class PrivateGlobalRandom:
@@ -32,14 +41,18 @@ class PrivateGlobalRandom:
         self._saved = None
 
     def __enter__(self):
+        GLOBAL_RANDOM_LOCK.acquire()
         self._saved = np.random.get_state()
         np.random.set_state(self._state)
         return self
 
     def __exit__(self, *exc) -> None:
-        self._state = np.random.get_state()
-        np.random.set_state(self._saved)
-        self._saved = None
+        try:
+            self._state = np.random.get_state()
+            np.random.set_state(self._saved)
+            self._saved = None
+        finally:
+            GLOBAL_RANDOM_LOCK.release()
 
 
 class _Stop(Exception):
@@ -118,7 +131,10 @@ class CallbackDriven(Optimizer):
         return {"restarts": self.restarts}
 
     def __del__(self) -> None:
+        # Garbage collection may run in any thread, even in a library thread whose caller holds
+        # GLOBAL_RANDOM_LOCK: only tell the worker to stop, without the lock and without joining.
         try:
-            self.close()
+            if self._thread is not None and self._thread.is_alive():
+                self._to_worker.put_nowait(None)
         except Exception:
             pass

@@ -63,3 +63,20 @@ def test_pyswarms_leaves_logging_and_the_working_directory_alone(tmp_path, monke
     optimizers.get("pyswarms")(BOX_8D, seed=0).minimize(sphere, 100)
     assert logging.getLogger().handlers == handlers
     assert not (tmp_path / "report.log").exists()
+
+
+def _best(name, seed, budget=100):
+    return optimizers.get(name)(BOX_8D, seed=seed).minimize(sphere, budget).fun
+
+
+def test_global_random_optimisers_give_their_sequential_results_on_threads():
+    # pycma and pyswarms draw from np.random's one global state: without GLOBAL_RANDOM_LOCK,
+    # runs on two threads (a Dask worker's) draw from each other's state.
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [(name, seed) for name in ("cmaes", "pyswarms") if name in optimizers.available() for seed in range(4)]
+    sequential = [_best(*job) for job in jobs]
+    with ThreadPoolExecutor(4) as pool:
+        threaded = list(pool.map(lambda job: _best(*job), jobs))
+    assert threaded == sequential
+
