@@ -1,12 +1,10 @@
 """The fixed runs behind tests/data/optimizer_regression.json."""
 
-import importlib.metadata
-
 import optimizers
+from thermal_env.provenance import libraries_of
+from thermal_env.provenance import library_versions as _versions
 
 from .functions import BOX_8D, rosenbrock
-
-LIBRARIES = {"cmaes": ["cma"], "de": ["scipy"], "ngopt": ["nevergrad"], "pyswarms": ["pyswarms"]}
 
 
 def regression_run(name: str) -> float:
@@ -15,5 +13,5 @@ def regression_run(name: str) -> float:
 
 
 def library_versions(name: str) -> dict[str, str]:
-    """Versions of the libraries the optimiser wraps (empty for our own)."""
-    return {dist: importlib.metadata.version(dist) for dist in LIBRARIES.get(name, [])}
+    """Versions of the libraries the optimiser wraps (empty for our own), from the table the run key uses."""
+    return _versions(libraries_of(name))
