@@ -23,7 +23,11 @@ Choices (defaults of :class:`PPOConfig`):
 * ``torch.set_num_threads(1)``: on two cores torch's default threads make PPO 10-25x slower.
 
 Models are saved under ``results/ppo/<action_type>-<config hash>/`` with the config that
-produced them and reused when the config matches; any change of the config retrains.
+produced them and reused when the config matches. The hash covers the config and a digest of
+the code of ``thermal_env`` and ``baselines`` (``thermal_env.provenance.code_digest``): a change
+of the config, of the environment or of this training code retrains. An agent is trained in a
+``.partial`` directory that is renamed only when everything is saved, so an interrupted
+training is never taken for a finished agent.
 """
 
 from __future__ import annotations
@@ -31,6 +35,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
+import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,9 +45,10 @@ import numpy as np
 
 from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION, Scenario, evaluate_policy
 from thermal_env.env import ACTION_TYPES, ThermalFOPDTEnv
+from thermal_env.provenance import code_digest
 
-__all__ = ["PPOConfig", "TrainedAgent", "train", "load_or_train", "evaluate_agent", "default_config", "DEFAULT_DIR",
-           "TINY_CONFIG"]
+__all__ = ["PPOConfig", "TrainedAgent", "train", "load_or_train", "is_cached", "evaluate_agent", "default_config",
+           "DEFAULT_DIR", "TINY_CONFIG"]
 
 DEFAULT_DIR = Path("results") / "ppo"
 _INSTALL_HINT = "PPO needs the 'rl' extra: pip install -c constraints.txt 'thermal-fopdt-bench[rl]'"
@@ -80,6 +87,7 @@ class PPOConfig:
     def as_dict(self) -> dict:
         data = dataclasses.asdict(self)
         data["env_version"] = VERSION
+        data["code"] = code_digest("thermal_env", "baselines")
         return data
 
     def digest(self) -> str:
@@ -153,12 +161,26 @@ def _directory(config: PPOConfig, root: Path) -> Path:
 def train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) -> TrainedAgent:
     """Train PPO with ``config`` and save model, normaliser, config and learning curve."""
     _require_sb3()
+    directory = _directory(config, root)
+    partial = directory.with_name(f"{directory.name}.partial-{os.getpid()}")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    try:
+        agent = _train_into(config, partial, progress)
+    except BaseException:  # Ctrl-C included: nothing half-trained is left to be found
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    shutil.rmtree(directory, ignore_errors=True)
+    os.replace(partial, directory)
+    agent.directory = directory
+    return agent
+
+
+def _train_into(config: PPOConfig, directory: Path, progress: bool) -> TrainedAgent:
     from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    directory = _directory(config, root)
-    directory.mkdir(parents=True, exist_ok=True)
     monitor_path = directory / "monitor"
     venv = DummyVecEnv([lambda: Monitor(make_env(config), str(monitor_path))])
     venv.seed(config.seed)
@@ -172,7 +194,7 @@ def train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) ->
         device="cpu",
     )
     start = time.perf_counter()
-    model.learn(total_timesteps=config.total_timesteps, callback=_progress_callback(config.total_timesteps, progress))
+    model.learn(total_timesteps=config.total_timesteps, callback=_progress_callback(config, progress))
     seconds = time.perf_counter() - start
     model.save(directory / "model.zip")
     normalizer = venv if config.normalize else None
@@ -192,14 +214,22 @@ def train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) ->
     return TrainedAgent(config, directory, model, normalizer, info)
 
 
+def is_cached(config: PPOConfig, root: Path = DEFAULT_DIR) -> bool:
+    """Whether ``root`` holds a finished agent of exactly ``config`` (and this code)."""
+    directory = _directory(config, root)
+    saved = directory / "config.json"
+    try:
+        return json.loads(saved.read_text()) == json.loads(json.dumps(config.as_dict())) and all(
+            (directory / name).is_file() for name in ("model.zip", "training.json"))
+    except (OSError, ValueError):
+        return False
+
+
 def load_or_train(config: PPOConfig, root: Path = DEFAULT_DIR, progress: bool = True) -> TrainedAgent:
     """Reuse the agent saved for exactly this config, or train it."""
     _require_sb3()
     directory = _directory(config, root)
-    saved = directory / "config.json"
-    if saved.is_file() and json.loads(saved.read_text()) == json.loads(json.dumps(config.as_dict())) and (
-        directory / "model.zip"
-    ).is_file():
+    if is_cached(config, root):
         from stable_baselines3 import PPO
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -219,13 +249,14 @@ def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dic
                            control_interval_s=config.control_interval_s, seed=config.seed)
 
 
-def _progress_callback(total: int, enabled: bool):
+def _progress_callback(config: PPOConfig, enabled: bool):
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm.auto import tqdm
 
     class TqdmCallback(BaseCallback):
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=total, desc="PPO", unit="step", disable=not enabled)
+            self.bar = tqdm(total=config.total_timesteps, desc=f"PPO {config.action_type}", unit="step",
+                            disable=not enabled, leave=False)
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)
@@ -239,8 +270,8 @@ def _progress_callback(total: int, enabled: bool):
 
 def _learning_curve(monitor_csv: Path, config: PPOConfig) -> list[list[float]]:
     """(environment steps so far, episode cost) per finished training episode."""
-    if not monitor_csv.is_file():
-        return []
+    if not monitor_csv.is_file() or len(monitor_csv.read_text().splitlines()) <= 2:
+        return []  # no episode finished (the first two lines are headers)
     rows = np.atleast_2d(np.genfromtxt(monitor_csv, delimiter=",", skip_header=2))
     if rows.size == 0:
         return []

@@ -13,6 +13,8 @@ import thermal_env
 from thermal_env import GAIN_NAMES, MODES, GainSet
 from thermal_env.gains import as_gain_array
 
+_PROG = "thermal-bench"
+
 
 def _parse_gains(text: str | None) -> GainSet:
     if text is None:
@@ -164,33 +166,84 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     import time
 
     from . import report
-    from .plan import build_specs
-    from .runner import RunStore, run_all
+    from .runner import Interrupted, RunnerError, run_all
+    from .store import RunStore, ensure_writable
 
     start = time.perf_counter()
+    specs, config = _leaderboard_plan(args)
+    out, ppo_dir = output_dirs(args)
+    ensure_writable(out, "--out")
+    if any(spec.kind == "ppo" for spec in specs):
+        ensure_writable(ppo_dir, "--ppo-dir")
+    store = RunStore(out / "store")
+    jobs = args.jobs or (os.cpu_count() or 1)
+    try:
+        outcome = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(ppo_dir),
+                          progress=not args.quiet)
+    except Interrupted as stop:
+        print(stop, file=sys.stderr)
+        return 130
+    except RunnerError as err:
+        print(f"{_PROG} leaderboard: error: {err}", file=sys.stderr)
+        return 1
+    for path in outcome.corrupt:
+        print(f"warning: unreadable store file moved aside to {path}; its run was run again", file=sys.stderr)
+    files = report.write_report(outcome.records, out, config)
+    wall = time.perf_counter() - start
+    _write_timing(out / "timing.json", outcome, wall, jobs)
+    print(f"{len(outcome.records)} runs ({outcome.reused} from the store, {len(outcome.failed)} failed) "
+          f"-> {files['leaderboard']} in {wall:.1f} s")
+    if outcome.failed:
+        print(f"{len(outcome.failed)} runs failed (rerun the same command to try them again):", file=sys.stderr)
+        for record in outcome.failed:
+            spec = record["spec"]
+            print(f"  {spec['label']} seed {spec['seed']}: {record['error']}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def output_dirs(args: argparse.Namespace) -> tuple[Path, Path]:
+    """Where the leaderboard writes, and where it finds (or trains) the PPO agents.
+
+    ``--out`` defaults to ``results`` (the committed output), and to ``results/quick`` (ignored
+    by git) with ``--quick``. The agents are those committed in ``results/ppo`` whatever ``--out``
+    is, except with ``--quick``, whose small training budget gets ``OUT/ppo``; ``--ppo-dir`` wins.
+    """
+    out = Path(args.out) if args.out else Path("results") / "quick" if args.quick else Path("results")
+    if args.ppo_dir:
+        return out, Path(args.ppo_dir)
+    return out, out / "ppo" if args.quick else Path("results") / "ppo"
+
+
+def _leaderboard_plan(args: argparse.Namespace):
+    """The runs and the report's config of ``args``, every argument validated before any work."""
+    from .plan import build_specs
+
     seeds = _seed_list("3" if args.quick and args.seeds is None else (args.seeds or "30"))
     if args.budget < 1:
         raise ValueError(f"--budget must be >= 1, got {args.budget}")
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    ppo_steps = args.ppo_timesteps or (4096 if args.quick else None)
-    specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective,
-                        optimizer_names=args.optimizers.split(",") if args.optimizers else None,
+    if args.ppo_timesteps is not None and args.ppo_timesteps < 1:
+        raise ValueError(f"--ppo-timesteps must be >= 1, got {args.ppo_timesteps}")
+    if args.dask_scheduler is not None and args.jobs is not None:
+        raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
+    ppo_steps = args.ppo_timesteps if args.ppo_timesteps is not None else (4096 if args.quick else None)
+    names = [name.strip() for name in args.optimizers.split(",") if name.strip()] if args.optimizers else None
+    specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
                         include_baselines=not args.no_baselines, include_ppo=not args.no_ppo, ppo_timesteps=ppo_steps,
                         include_beta=not args.no_beta)
-    out = Path(args.out)
-    store = RunStore(out / "store")
-    jobs = args.jobs or (os.cpu_count() or 1)
-    records, from_store = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(out / "ppo"),
-                      progress=not args.quiet)
-    config = {"seeds": len(seeds), "budget": args.budget, "objective": args.objective, "jobs": jobs,
-              "from_store": from_store}
-    wall = time.perf_counter() - start
-    files = report.write_report(records, out, config, wall)
-    failed = sum(r["status"] != "ok" for r in records)
-    wall = time.perf_counter() - start
-    print(f"{len(records)} runs ({failed} failed) -> {files['leaderboard']} in {wall:.1f} s")
-    return 0
+    return specs, {"seeds": len(seeds), "budget": args.budget, "objective": args.objective}
+
+
+def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
+    """Wall times: in a file of their own, never committed (they differ on every run)."""
+    per_label: dict[str, float] = {}
+    for record in outcome.records:
+        label = record["spec"]["label"]
+        per_label[label] = per_label.get(label, 0.0) + float(record.get("wall_time_s", 0.0))
+    path.write_text(json.dumps({"wall_time_s": wall_time_s, "jobs": jobs, "runs": len(outcome.records),
+                                "from_store": outcome.reused, "run_time_s_by_controller": per_label}, indent=2) + "\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -198,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .runner import OBJECTIVES
 
-    parser = argparse.ArgumentParser(prog="thermal-bench", description=__doc__)
+    parser = argparse.ArgumentParser(prog=_PROG, description=__doc__)
     parser.add_argument("--version", action="version", version=f"%(prog)s {thermal_env.__version__} ({thermal_env.VERSION})")
     sub = parser.add_subparsers(dest="command", required=True)
     ev = sub.add_parser("evaluate", help="score a gain set in one or all modes")
@@ -232,7 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     op.set_defaults(func=cmd_optimizers)
 
     lb = sub.add_parser("leaderboard", help="rank every optimiser and baseline; writes --out (default: results)")
-    lb.add_argument("--out", default="results", help="output directory (default: results)")
+    lb.add_argument("--out", help="output directory (default: results; results/quick with --quick)")
     lb.add_argument("--seeds", help="number of seeds (default 30; 3 with --quick) or a list like 0,3,7")
     lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
     lb.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
@@ -240,8 +293,11 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--optimizers", help="comma-separated subset of optimizers.available() (default: all)")
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
-    lb.add_argument("--quick", action="store_true", help="3 seeds and a small PPO budget: under a minute")
-    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps (default: baselines.ppo.default_config's)")
+    lb.add_argument("--quick", action="store_true",
+                    help="3 seeds and a small PPO budget, written to results/quick (not committed): about a minute")
+    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps, >= 1 (default: baselines.ppo.default_config's)")
+    lb.add_argument("--ppo-dir", help="PPO agent cache (default: results/ppo, the committed agents, whatever --out is; "
+                                      "OUT/ppo with --quick)")
     lb.add_argument("--no-ppo", action="store_true", help="leave out the PPO agents")
     lb.add_argument("--no-baselines", action="store_true", help="leave out the tuning rules and empirical fuzzy")
     lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")
@@ -258,8 +314,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         # The message names the argument (the commands prefix it, the library names its parameter);
         # no usage line: it is not a syntax error.
-        print(f"{parser.prog} {args.command}: error: {err}", file=sys.stderr)
+        print(f"{_PROG} {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{_PROG} {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

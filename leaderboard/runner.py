@@ -1,25 +1,34 @@
-"""Runs of the leaderboard: what one run is, how it is executed, stored and resumed.
+"""Runs of the leaderboard: what one run is, and how runs are executed, stored and resumed.
 
 A run is a :class:`RunSpec`: an optimiser tuning the gain set with one seed, a gain-set
 baseline, or a PPO agent. :func:`execute_run` performs it and evaluates the resulting
-controller in every mode. :class:`RunStore` writes each finished run at once and atomically
-to ``<out>/store/<run key>.json``; :func:`run_all` skips what is stored, so an interrupted
-leaderboard loses nothing and resumes. Runs execute in this process (``jobs=1``), in local
-processes, or on a Dask cluster; each run depends only on its spec, so the three give the
-same results.
+controller in every mode. :func:`run_all` skips what the :class:`~leaderboard.store.RunStore`
+holds and saves each finished run at once, so an interrupted leaderboard loses nothing.
+
+Runs execute in this process (``jobs=1``), in local processes, or on a Dask cluster; each run
+depends only on its spec, so the three give the same records. Faults:
+
+* a local worker process that dies (killed, out of memory) breaks the pool: the runs it lost
+  are run again in a new pool, up to :data:`MAX_POOL_RESTARTS` times, then :class:`RunnerError`;
+* a Dask worker that dies: the scheduler runs its tasks elsewhere; a task that has killed
+  ``distributed.scheduler.allowed-failures`` workers ends the leaderboard with :class:`RunnerError`;
+* a Dask worker whose code or libraries differ from this machine's: its records are failed runs;
+* Ctrl-C: worker processes are stopped at once and :class:`Interrupted` says what is saved.
+
+PPO runs always execute in this process, after the others: their agents are cached on this
+machine's disk (``ppo_dir``), and an agent that must be trained says so and shows its progress.
 """
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib.metadata
-import json
 import os
+import signal
+import sys
 import time
 import traceback
-from collections.abc import Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -29,11 +38,17 @@ import numpy as np
 import thermal_env
 from thermal_env import MODES, evaluate, evaluate_batch
 
-__all__ = ["RunSpec", "RunStore", "execute_run", "run_all", "versions", "OBJECTIVES"]
+from .store import RunStore, provenance, run_key
+
+__all__ = ["RunSpec", "execute_run", "run_all", "Outcome", "RunnerError", "Interrupted", "OBJECTIVES",
+           "MAX_POOL_RESTARTS"]
 
 #: The objectives an optimiser can tune for: the paper's nominal cost, or the mean cost over
 #: the three modes of the paper (nominal, disturbance, composite).
 OBJECTIVES = {"nominal": ("nominal",), "robust": ("nominal", "disturbance", "composite")}
+
+#: How often a broken local process pool is replaced before the leaderboard gives up.
+MAX_POOL_RESTARTS = 3
 
 
 @dataclass(frozen=True)
@@ -49,25 +64,34 @@ class RunSpec:
     options: tuple = field(default_factory=tuple)  # (key, value) pairs for the optimiser
 
     def key(self) -> str:
-        """Content hash of the spec and the versions that determine its result."""
-        payload = json.dumps({"spec": asdict(self), "versions": versions()}, sort_keys=True, default=str)
-        return f"{self.label}-s{self.seed}-{hashlib.sha256(payload.encode()).hexdigest()[:10]}"
+        """The run key: a hash of the spec, the library versions and the code (``store.run_key``)."""
+        return run_key(self)
 
 
-def versions() -> dict[str, str]:
-    """Versions of the package and of the libraries that shape its numbers."""
-    return dict(_versions())
+class RunnerError(RuntimeError):
+    """The runs cannot go on (worker processes keep dying, no scheduler); the message says why."""
 
 
-@functools.cache  # built whole before it is stored: two threads never see a half-filled dict
-def _versions() -> tuple[tuple[str, str], ...]:
-    found = []
-    for dist in ("thermal-fopdt-bench", "numpy", "numba", "scipy", "cma"):
-        try:
-            found.append((dist, importlib.metadata.version(dist)))
-        except importlib.metadata.PackageNotFoundError:
-            found.append((dist, "none"))
-    return tuple(found)
+class Interrupted(Exception):
+    """Ctrl-C during :func:`run_all`: ``saved`` of ``total`` runs are in the store at ``directory``."""
+
+    def __init__(self, saved: int, total: int, directory: Path) -> None:
+        super().__init__(f"interrupted: {saved} of {total} runs saved in {directory}; "
+                         "rerun the same command to resume")
+        self.saved, self.total, self.directory = saved, total, directory
+
+
+@dataclass
+class Outcome:
+    """What :func:`run_all` did: every record in spec order, and where they came from."""
+
+    records: list[dict]
+    reused: int  # records served by the store
+    corrupt: list[Path]  # store files that were unreadable, moved aside and run again
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.records if r["status"] != "ok"]
 
 
 def objective_function(objective: str):
@@ -78,12 +102,17 @@ def objective_function(objective: str):
     return lambda X: np.mean([evaluate_batch(X, mode)["cost"] for mode in modes], axis=0)
 
 
-def execute_run(spec: RunSpec, ppo_dir: str | None = None) -> dict:
-    """Perform one run; never raises: a failure is returned as a record with its error."""
+def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = None, progress: bool = False) -> dict:
+    """Perform one run; never raises: a failure is returned as a record with its error.
+
+    ``key`` is the run key the caller computed (default: ``spec.key()``); the record also holds
+    the provenance seen where the run executed, so that a remote worker running other code is caught.
+    """
     start = time.perf_counter()
-    record = {"key": spec.key(), "spec": asdict(spec), "versions": versions()}
+    record = {"key": key or spec.key(), "spec": asdict(spec), "versions": {}, "code": ""}
     try:
-        record.update(_perform(spec, ppo_dir))
+        record.update(provenance(spec))
+        record.update(_perform(spec, ppo_dir, progress))
         record["status"] = "ok"
         record["error"] = ""
     except Exception as err:  # recorded, and the leaderboard goes on
@@ -94,7 +123,7 @@ def execute_run(spec: RunSpec, ppo_dir: str | None = None) -> dict:
     return record
 
 
-def _perform(spec: RunSpec, ppo_dir: str | None) -> dict:
+def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool) -> dict:
     if spec.kind == "optimizer":
         import optimizers
 
@@ -111,16 +140,28 @@ def _perform(spec: RunSpec, ppo_dir: str | None) -> dict:
         gains = baselines.get(spec.name).to_array()
         return {"gains": gains.tolist(), "metrics": {mode: evaluate(gains, mode) for mode in MODES}}
     if spec.kind == "ppo":
-        import dataclasses
-
         from baselines import ppo
+        from optimizers.isolation import GLOBAL_RANDOM_LOCK
 
-        config = dataclasses.replace(ppo.default_config(spec.name), total_timesteps=spec.budget, seed=spec.seed)
-        agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=False)
+        config = ppo_config(spec)
+        # stable-baselines3 seeds numpy's and torch's global generators: never beside a thread
+        # that holds a private global state (optimizers.isolation).
+        with GLOBAL_RANDOM_LOCK:
+            agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=progress)
+            metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
         gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
-        return {"gains": gains.tolist(), "metrics": {mode: ppo.evaluate_agent(agent, mode) for mode in MODES},
-                "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": str(agent.directory)}}
+        return {"gains": gains.tolist(), "metrics": metrics,
+                "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": agent.directory.name}}
     raise ValueError(f"unknown run kind {spec.kind!r}")
+
+
+def ppo_config(spec: RunSpec):
+    """The :class:`baselines.ppo.PPOConfig` of a PPO run."""
+    import dataclasses
+
+    from baselines import ppo
+
+    return dataclasses.replace(ppo.default_config(spec.name), total_timesteps=spec.budget, seed=spec.seed)
 
 
 def _json_ready(value):
@@ -133,81 +174,170 @@ def _json_ready(value):
     return value
 
 
-class RunStore:
-    """Finished runs as one JSON file each, written atomically (write, then rename)."""
-
-    def __init__(self, directory: Path) -> None:
-        self.directory = Path(directory)
-        self.directory.mkdir(parents=True, exist_ok=True)
-
-    def path(self, key: str) -> Path:
-        return self.directory / f"{key}.json"
-
-    def load(self, key: str) -> dict | None:
-        path = self.path(key)
-        if not path.is_file():
-            return None
-        return json.loads(path.read_text())
-
-    def save(self, record: dict) -> None:
-        path = self.path(record["key"])
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(record, allow_nan=True))
-        os.replace(tmp, path)
-
-
-def _worker_init() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-
 def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_scheduler: str | None = None,
-            ppo_dir: str | None = None, progress: bool = True) -> tuple[list[dict], int]:
-    """Execute every spec not yet stored (or stored as failed).
-
-    Returns all records in spec order, and how many of them came from the store.
+            ppo_dir: str | None = None, progress: bool = True) -> Outcome:
+    """Execute every spec that ``store`` does not hold as finished; save each run as it ends.
 
     Parameters
     ----------
+    specs : iterable of RunSpec
+    store : RunStore
     jobs : int
         Local processes (1 runs in this process).
     dask_scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:port``); replaces ``jobs``.
+    ppo_dir : str, optional
+        The PPO agent cache (default ``baselines.ppo.DEFAULT_DIR``).
+    progress : bool
+        Show a progress bar.
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C, once the workers are stopped; what finished is saved.
+    RunnerError
+        If local worker processes keep dying, a Dask task kills its workers, or the scheduler
+        cannot be reached; what finished is saved.
     """
     from tqdm.auto import tqdm
 
     specs = list(specs)
+    keys = [spec.key() for spec in specs]
     records: dict[str, dict] = {}
     todo = []
-    for spec in specs:
-        stored = store.load(spec.key())
+    for spec, key in zip(specs, keys, strict=True):
+        stored = store.load(key)
         if stored is not None and stored["status"] == "ok":
-            records[spec.key()] = stored
+            records[key] = stored
         else:
-            todo.append(spec)
-    bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="runs", unit="run", disable=not progress)
+            todo.append((spec, key))
+    reused = len(records)
+    bar = tqdm(total=len(specs), initial=reused, desc="runs", unit="run", disable=not progress)
 
     def finished(record: dict) -> None:
         store.save(record)
         records[record["key"]] = record
         bar.update(1)
 
+    remote = [item for item in todo if item[0].kind != "ppo"]
+    here = [item for item in todo if item[0].kind == "ppo"]
     try:
         if dask_scheduler:
-            from distributed import Client
-            from distributed import as_completed as dask_completed
-
-            with Client(dask_scheduler) as client:
-                futures = client.map(execute_run, todo, ppo_dir=ppo_dir, pure=False)
-                for future in dask_completed(futures):
-                    finished(future.result())
-        elif jobs > 1 and len(todo) > 1:
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init) as pool:
-                futures = [pool.submit(execute_run, spec, ppo_dir) for spec in todo]
-                for future in as_completed(futures):
-                    finished(future.result())
+            _run_on_dask(remote, dask_scheduler, finished)
+        elif jobs > 1 and len(remote) > 1:
+            _run_in_processes(remote, jobs, finished)
         else:
-            for spec in todo:
-                finished(execute_run(spec, ppo_dir))
+            for spec, key in remote:
+                finished(execute_run(spec, key))
+        for spec, key in here:
+            _announce_training(spec, ppo_dir, bar)
+            finished(execute_run(spec, key, ppo_dir, progress=progress))
+    except KeyboardInterrupt:
+        raise Interrupted(_saved(records), len(specs), store.directory) from None
+    except RunnerError as err:
+        raise RunnerError(f"{err}\n{_saved(records)} of {len(specs)} runs saved in {store.directory}; "
+                          "rerun the same command to resume") from None
     finally:
         bar.close()
-    return [records[spec.key()] for spec in specs], len(specs) - len(todo)
+    return Outcome([records[key] for key in keys], reused, list(store.corrupt))
+
+
+def _saved(records: dict[str, dict]) -> int:
+    return sum(r["status"] == "ok" for r in records.values())
+
+
+def _announce_training(spec: RunSpec, ppo_dir: str | None, bar) -> None:
+    from baselines import ppo
+
+    config = ppo_config(spec)
+    root = Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR
+    if not ppo.is_cached(config, root):
+        bar.write(f"training the PPO agent {spec.label} ({config.total_timesteps:,} steps; not cached in {root})",
+                  file=sys.stderr)
+
+
+def _worker_init() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    # Ctrl-C reaches the whole process group: the parent stops the workers, they must not
+    # print a traceback each.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_in_processes(todo: list, jobs: int, finished: Callable[[dict], None]) -> None:
+    """Run ``todo`` on ``jobs`` spawned processes; replace a broken pool and rerun what it lost."""
+    pending = dict((key, spec) for spec, key in todo)
+    for _ in range(MAX_POOL_RESTARTS + 1):
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init)
+        futures = {pool.submit(execute_run, spec, key): key for key, spec in pending.items()}
+        try:
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for future in done:
+                    key = futures.pop(future)
+                    finished(future.result())
+                    del pending[key]
+            pool.shutdown()
+            return
+        except BrokenProcessPool:
+            for future, key in futures.items():  # runs that ended before the pool broke are kept
+                if future.done() and not future.cancelled() and future.exception() is None:
+                    finished(future.result())
+                    del pending[key]
+            print(f"a worker process died; running its {len(pending)} unfinished runs again in a new pool",
+                  file=sys.stderr)
+            _stop(pool)
+        except BaseException:
+            _stop(pool)
+            raise
+    raise RunnerError(f"worker processes died {MAX_POOL_RESTARTS + 1} times (killed, or out of memory?); "
+                      f"{len(pending)} runs did not finish")
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Stop a pool now: cancel what has not started and end the running workers."""
+    # ProcessPoolExecutor terminates its workers itself only from Python 3.14 on
+    # (terminate_workers); before, its process table is the only handle on them.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
+def _run_on_dask(todo: list, address: str, finished: Callable[[dict], None]) -> None:
+    """Run ``todo`` on the Dask cluster at ``address``; check each record's provenance."""
+    try:
+        from distributed import Client, as_completed
+        from distributed.scheduler import KilledWorker
+    except ImportError as err:
+        raise RunnerError("--dask-scheduler needs the 'dask' extra: pip install 'thermal-fopdt-bench[dask]'") from err
+    try:
+        client = Client(address, timeout="20s")
+    except (OSError, TimeoutError) as err:
+        raise RunnerError(f"cannot reach the Dask scheduler at {address} ({err})") from None
+    with client:
+        specs = {key: spec for spec, key in todo}
+        futures = client.map(execute_run, list(specs.values()), list(specs), key=[f"run-{k}" for k in specs])
+        try:
+            for future in as_completed(futures):
+                try:
+                    record = future.result()
+                except KilledWorker as err:
+                    raise RunnerError(f"a run killed every Dask worker it ran on ({err}); it is not saved") from None
+                finished(_checked(record, specs[record["key"]]))
+        except BaseException:
+            client.cancel(futures)
+            raise
+
+
+def _checked(record: dict, spec: RunSpec) -> dict:
+    """``record``, or a failed one if it was computed with other code or libraries than this machine's."""
+    expected = provenance(spec)
+    seen = {k: record.get(k) for k in expected}
+    if seen == expected:
+        return record
+    differ = [k for k in expected if seen[k] != expected[k]]
+    return {**record, "status": "failed",
+            "error": f"RunnerError: the worker's {' and '.join(differ)} differ from this machine's "
+                     f"({seen} against {expected}); install the same code on every worker"}

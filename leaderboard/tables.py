@@ -12,6 +12,7 @@ from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES, physical_floor
 
 from . import stats
 from .plan import is_beta_variant
+from .store import spec_hash
 
 __all__ = ["runs_table", "mode_table", "TABLE_METRICS"]
 
@@ -19,7 +20,12 @@ TABLE_METRICS = ("cost", "itae", "settling_time_s", "overshoot_pct")
 
 
 def runs_table(records: list[dict]) -> pd.DataFrame:
-    """One row per (controller, seed, mode): every metric, the gain set, budget, time, versions."""
+    """One row per (controller, seed, mode): every metric, the gain set, budget, versions, status.
+
+    No wall time: the table is a function of the results alone (they are in the run store).
+    ``config_hash`` identifies the run by its spec (``store.spec_hash``), not by its run key,
+    which also changes with the code.
+    """
     rows = []
     for rec in records:
         spec = rec["spec"]
@@ -29,8 +35,8 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
         }
         gains = rec.get("gains") or [math.nan] * 8
         tail = {**{f"gain_{n}": g for n, g in zip(GAIN_NAMES, gains, strict=True)},
-                "wall_time_s": rec["wall_time_s"], "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
-                "config_hash": rec["key"]}
+                "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
+                "config_hash": spec_hash(spec)}
         for mode in MODES:
             metrics = (rec.get("metrics") or {}).get(mode, {})
             rows.append({**base, "mode": mode, **{m: metrics.get(m, math.nan) for m in METRIC_NAMES}, **tail})

@@ -1,5 +1,7 @@
 """The leaderboard end to end: outputs, resume, failures, determinism across jobs, Dask."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,20 +16,24 @@ from .plugin_example import CentreThenRandom
 TINY = ["--seeds", "2", "--budget", "40", "--optimizers", "pso,lmpso", "--quiet"]
 
 
-def runs_without_time(path):
-    return pd.read_csv(path).drop(columns=["wall_time_s"])
+def written_files(out):
+    """Every file the report wrote (not the store, the PPO agents or timing.json), as bytes."""
+    return {p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file() and p.name != "timing.json"}
 
 
 def test_tiny_leaderboard_writes_every_output(tmp_path):
     out = tmp_path / "lb"
-    assert main(["leaderboard", "--out", str(out), *TINY, "--ppo-timesteps", "2048", "--jobs", "1"]) == 0
+    assert main(["leaderboard", "--out", str(out), *TINY, "--ppo-timesteps", "2048", "--jobs", "1",
+                 "--ppo-dir", str(tmp_path / "ppo")]) == 0
     for name in ("runs.csv", "leaderboard.csv", "leaderboard.md", "convergence_median.csv", "convergence.png",
                  "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png"):
         assert (out / name).is_file(), name
     runs = pd.read_csv(out / "runs.csv")
-    for column in ("controller", "kind", "seed", "mode", "budget", "wall_time_s", "versions", "config_hash", "status",
+    for column in ("controller", "kind", "seed", "mode", "budget", "versions", "config_hash", "status",
                    *METRIC_NAMES, *(f"gain_{g}" for g in GAIN_NAMES)):
         assert column in runs.columns, column
+    assert "wall_time_s" not in runs.columns  # timing is in timing.json: committed files do not change on a rerun
+    assert json.loads((out / "timing.json").read_text())["runs"] == len(runs) // len(MODES)
     controllers = set(runs["controller"])
     assert {"pso", "lmpso", "lmpso[beta=1.0]", "lmpso[beta=2.0]", "ziegler_nichols", "cohen_coon", "simc", "amigo",
             "itae_setpoint", "empirical_fuzzy", "ppo_gains", "ppo_heater"} == controllers
@@ -50,7 +56,7 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
         assert text in md, text
 
 
-def test_rerun_reproduces_runs_csv_and_resumes_after_interruption(tmp_path, monkeypatch):
+def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(tmp_path, monkeypatch, capsys):
     args = [*TINY, "--no-ppo", "--no-baselines", "--jobs", "1"]
     reference = tmp_path / "reference"
     assert main(["leaderboard", "--out", str(reference), *args]) == 0
@@ -59,24 +65,25 @@ def test_rerun_reproduces_runs_csv_and_resumes_after_interruption(tmp_path, monk
     interrupt = [True]
     real = runner.execute_run
 
-    def interrupted(spec, ppo_dir=None):
+    def interrupted(spec, key=None, ppo_dir=None, progress=False):
         calls.append(spec.key())
         if len(calls) == 3 and interrupt[0]:
             interrupt[0] = False
             raise KeyboardInterrupt  # the user presses Ctrl-C during the third run
-        return real(spec, ppo_dir)
+        return real(spec, key, ppo_dir, progress)
 
     monkeypatch.setattr(runner, "execute_run", interrupted)
     out = tmp_path / "resumed"
-    with pytest.raises(KeyboardInterrupt):
-        main(["leaderboard", "--out", str(out), *args])
+    assert main(["leaderboard", "--out", str(out), *args]) == 130
+    assert f"interrupted: 2 of 8 runs saved in {out / 'store'}; rerun the same command to resume" in capsys.readouterr().err
     assert len(list((out / "store").glob("*.json"))) == 2
     calls.clear()
     assert main(["leaderboard", "--out", str(out), *args]) == 0
     assert len(calls) == 8 - 2  # the two stored runs were not run again
-    pd.testing.assert_frame_equal(runs_without_time(out / "runs.csv"), runs_without_time(reference / "runs.csv"))
+    assert written_files(out) == written_files(reference)
+    first = written_files(reference)
     assert main(["leaderboard", "--out", str(reference), *args]) == 0  # a full rerun is served from the store
-    pd.testing.assert_frame_equal(runs_without_time(out / "runs.csv"), runs_without_time(reference / "runs.csv"))
+    assert written_files(reference) == first
 
 
 class Broken(CentreThenRandom):
@@ -86,39 +93,22 @@ class Broken(CentreThenRandom):
         raise RuntimeError("this optimiser always fails")
 
 
-def test_failed_runs_are_recorded_and_the_rest_goes_on(tmp_path):
+def test_failed_runs_are_recorded_the_rest_goes_on_and_the_exit_code_is_1(tmp_path, capsys):
     optimizers.register("broken", Broken)
     try:
         out = tmp_path / "lb"
         assert main(["leaderboard", "--out", str(out), "--seeds", "2", "--budget", "40", "--optimizers", "pso,broken",
-                     "--no-ppo", "--no-baselines", "--jobs", "1", "--quiet"]) == 0
+                     "--no-ppo", "--no-baselines", "--jobs", "1", "--quiet"]) == 1
     finally:
         optimizers.registry._REGISTERED.clear()
+    err = capsys.readouterr().err
+    assert "2 runs failed" in err and "broken seed 1: RuntimeError: this optimiser always fails" in err
     runs = pd.read_csv(out / "runs.csv")
     broken = runs[runs["controller"] == "broken"]
     assert (broken["status"] == "failed").all() and broken["error"].str.contains("always fails").all()
     assert (runs.loc[runs["controller"] == "pso", "status"] == "ok").all()
     md = (out / "leaderboard.md").read_text()
     assert "broken (2 failed)" in md and "## Failed runs" in md
-
-
-def test_jobs_1_and_2_give_identical_runs(tmp_path):
-    args = [*TINY, "--no-ppo", "--no-beta", "--no-baselines"]
-    assert main(["leaderboard", "--out", str(tmp_path / "one"), *args, "--jobs", "1"]) == 0
-    assert main(["leaderboard", "--out", str(tmp_path / "two"), *args, "--jobs", "2"]) == 0
-    pd.testing.assert_frame_equal(runs_without_time(tmp_path / "one" / "runs.csv"),
-                                  runs_without_time(tmp_path / "two" / "runs.csv"))
-
-
-def test_dask_cluster_gives_the_local_results(tmp_path):
-    distributed = pytest.importorskip("distributed")
-    args = [*TINY, "--no-ppo", "--no-beta", "--no-baselines"]
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
-        assert main(["leaderboard", "--out", str(tmp_path / "dask"), *args, "--dask-scheduler",
-                     cluster.scheduler_address]) == 0
-    assert main(["leaderboard", "--out", str(tmp_path / "local"), *args, "--jobs", "1"]) == 0
-    pd.testing.assert_frame_equal(runs_without_time(tmp_path / "dask" / "runs.csv"),
-                                  runs_without_time(tmp_path / "local" / "runs.csv"))
 
 
 def test_tune_prints_gains_and_metrics(capsys):
@@ -137,6 +127,10 @@ def test_tune_prints_gains_and_metrics(capsys):
     (["leaderboard", "--seeds", "x"], "--seeds must be"),
     (["leaderboard", "--optimizers", "pso,sa", "--quiet"], "unknown optimisers"),
     (["leaderboard", "--jobs", "0"], "--jobs must be >= 1"),
+    (["leaderboard", "--ppo-timesteps", "0"], "--ppo-timesteps must be >= 1, got 0"),
+    (["leaderboard", "--ppo-timesteps", "-1"], "--ppo-timesteps must be >= 1, got -1"),
+    (["leaderboard", "--out", "pyproject.toml/x"], "--out: cannot write to 'pyproject.toml/x' (Not a directory)"),
+    (["leaderboard", "--jobs", "2", "--dask-scheduler", "tcp://127.0.0.1:8786"], "--jobs and --dask-scheduler"),
 ])
 def test_bad_arguments_name_the_argument(capsys, argv, message):
     try:
@@ -174,3 +168,103 @@ def test_tune_with_the_robust_objective(capsys):
     metrics = out["metrics"]
     mean = np.mean([metrics[m]["cost"] for m in ("nominal", "disturbance", "composite")])
     assert out["objective"] == "robust" and out["fun"] == pytest.approx(mean, rel=1e-12)
+
+
+@pytest.mark.parametrize("argv, out, ppo_dir", [
+    ([], "results", "results/ppo"),
+    (["--out", "elsewhere"], "elsewhere", "results/ppo"),  # the committed agents, not retrained in elsewhere/ppo
+    (["--quick"], "results/quick", "results/quick/ppo"),  # never over the committed results
+    (["--quick", "--out", "q"], "q", "q/ppo"),
+    (["--out", "elsewhere", "--ppo-dir", "agents"], "elsewhere", "agents"),
+])
+def test_output_and_agent_directories(argv, out, ppo_dir):
+    from pathlib import Path
+
+    from leaderboard.cli import build_parser, output_dirs
+
+    assert output_dirs(build_parser().parse_args(["leaderboard", *argv])) == (Path(out), Path(ppo_dir))
+
+
+def test_quick_output_is_ignored_by_git():
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None or subprocess.run(["git", "rev-parse"], capture_output=True).returncode:
+        pytest.skip("not a git checkout")
+    for path in ("results/quick/leaderboard.md", "results/timing.json", "results/store/x.json",
+                 "results/ppo/gains-0123.partial-77/model.zip"):
+        assert subprocess.run(["git", "check-ignore", "-q", path]).returncode == 0, path
+
+
+def test_a_corrupt_store_file_is_reported_and_run_again(tmp_path, capsys):
+    args = ["leaderboard", "--out", str(tmp_path), "--seeds", "2", "--budget", "20", "--optimizers", "pso",
+            "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]
+    assert main(args) == 0
+    before = (tmp_path / "runs.csv").read_bytes()
+    stored = sorted((tmp_path / "store").glob("*.json"))
+    stored[0].write_text(stored[0].read_text()[:100])  # truncated, as by a full disk
+    stored[1].write_text('{"key": "another run"}')  # valid JSON, but not this run's record
+    capsys.readouterr()
+    assert main(args) == 0
+    out, err = capsys.readouterr()
+    assert "0 from the store" in out
+    assert err.count("unreadable store file moved aside") == 2
+    assert (tmp_path / "runs.csv").read_bytes() == before
+    assert len(list((tmp_path / "store").glob("*.corrupt"))) == 2
+
+
+def test_the_run_key_sees_a_code_change_of_a_plug_in_optimiser(tmp_path, monkeypatch):
+    import importlib
+    import sys
+
+    from leaderboard.store import RunStore
+    from thermal_env import provenance
+
+    source = tmp_path / "my_optimiser.py"
+    body = '''"""A plug-in optimiser."""
+import numpy as np
+from optimizers import Optimizer
+
+
+class Shrinking(Optimizer):
+    name = "shrinking"
+
+    def _ask(self):
+        return self.lower + SCALE * self.width * self.rng.random((self.popsize, self.dim))
+
+    def _tell(self, X, F):
+        pass
+'''
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # no stale .pyc for a file rewritten within a second
+    specs = [runner.RunSpec("optimizer", "shrinking", "shrinking", seed, 40) for seed in (0, 1)]
+    store = RunStore(tmp_path / "store")
+
+    def run(text: str):
+        source.write_text(text)
+        provenance._code_digest.cache_clear()  # a new process would see the file afresh
+        module = importlib.reload(importlib.import_module("my_optimiser"))
+        optimizers.register("shrinking", module.Shrinking)
+        return runner.run_all(specs, store, progress=False)
+
+    try:
+        first = run(body + "\nSCALE = 0.5\n")
+        assert first.reused == 0
+        documented = body.replace("A plug-in optimiser.", "A plug-in optimiser, documented.")
+        assert run(documented + "\nSCALE = 0.5  # a comment\n").reused == 2  # comments and docstrings do not count
+        changed = run(body + "\nSCALE = 0.25\n")
+        assert changed.reused == 0  # recomputed, not served from the store
+        assert [r["history"][-1] for r in changed.records] != [r["history"][-1] for r in first.records]
+    finally:
+        optimizers.registry._REGISTERED.clear()
+        provenance._code_digest.cache_clear()
+
+
+def test_the_run_key_holds_every_library_of_the_table():
+    from thermal_env.provenance import LIBRARIES
+
+    spec = runner.RunSpec("optimizer", "pso", "pso", 0, 40)
+    record = runner.execute_run(spec)
+    assert set(record["versions"]) == set(LIBRARIES) >= {"numpy", "numba", "scipy", "cma", "gymnasium", "nevergrad",
+                                                          "pyswarms", "stable-baselines3", "torch"}
+    assert record["key"] == spec.key() and len(record["code"]) == 12

@@ -62,3 +62,27 @@ def test_train_ppo_command(tmp_path, capsys):
     assert report["heater"]["env_steps_per_s"] > 0
     assert set(report["heater"]["metrics"]) == {"nominal", "disturbance", "composite", "drift"}
     assert main(["train-ppo", "--timesteps", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_an_interrupted_training_is_never_cached(tmp_path, monkeypatch):
+    from baselines import ppo
+
+    def ctrl_c(*args, **kwargs):  # the last step of a training: everything else is written
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ppo, "_plot_learning_curve", ctrl_c)
+    config = dataclasses.replace(TINY_CONFIG, total_timesteps=512, n_steps=256)
+    with pytest.raises(KeyboardInterrupt):
+        load_or_train(config, tmp_path, progress=False)
+    assert not ppo.is_cached(config, tmp_path)
+    assert list(tmp_path.iterdir()) == []  # neither the agent's directory nor a partial one is left
+    monkeypatch.undo()
+    agent = load_or_train(config, tmp_path, progress=False)
+    assert ppo.is_cached(config, tmp_path) and agent.directory.is_dir()
+    assert [p.name for p in tmp_path.iterdir()] == [agent.directory.name]
+
+
+def test_the_agent_key_holds_the_code_digest():
+    from thermal_env.provenance import code_digest
+
+    assert TINY_CONFIG.as_dict()["code"] == code_digest("thermal_env", "baselines")
