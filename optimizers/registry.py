@@ -10,11 +10,12 @@ A third-party package registers an optimiser through the entry-point group
 
 where ``MyPSO`` subclasses :class:`optimizers.Optimizer` (implementing ``_ask`` and ``_tell``).
 After ``pip install my_package``, ``optimizers.get("my_pso")`` returns it and the leaderboard
-runs it like any other.
+runs it like any other (entry points are read once per process: install, then start Python).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 from importlib.metadata import entry_points
 
@@ -34,8 +35,9 @@ _EXTRAS: dict[str, tuple[type[Optimizer], str]] = {"ngopt": (NGOpt, "nevergrad")
 _REGISTERED: dict[str, type[Optimizer]] = {}
 
 
-def _entry_points():
-    return entry_points(group=ENTRY_POINT_GROUP)
+@functools.cache  # scanning every installed distribution takes ~8 ms: once per process
+def _entry_points() -> tuple:
+    return tuple(entry_points(group=ENTRY_POINT_GROUP))
 
 
 def register(name: str, cls: type[Optimizer]) -> None:
