@@ -34,11 +34,14 @@ def test_bad_gains_name_the_argument(capsys, gains, message):
     assert message in err and "--gains" in err and "usage:" not in err
 
 
-def test_json_file_with_unknown_key(tmp_path, capsys):
+def test_json_file_errors_name_the_file_and_the_key(tmp_path, capsys):
     path = tmp_path / "g.json"
     path.write_text(json.dumps({"kp0": 1, "ki0": 0, "kd0": 0, "kz": 3}))
     assert main(["evaluate", "--gains", str(path)]) == 2
     assert "unknown keys ['kz']" in capsys.readouterr().err
+    path.write_text(json.dumps({"gains": {"kp0": 1, "ki0": 0.01}}))
+    assert main(["evaluate", "--gains", str(path)]) == 2
+    assert f"--gains: {path}: gains is missing the keys ['kd0', 'ke', 'kec', 'kup', 'kui', 'kud']" in capsys.readouterr().err
     path.write_text("{not json")
     assert main(["evaluate", "--gains", str(path)]) == 2
     assert f"--gains: {path} is not valid JSON" in capsys.readouterr().err
@@ -78,3 +81,14 @@ def test_every_flag_has_help():
     for name, sub in subparsers.items():
         for action in sub._actions:
             assert action.help, f"{name} {action.option_strings} has no help text"
+
+
+def test_ctrl_c_in_any_command_exits_130_without_a_traceback(monkeypatch, capsys):
+    import thermal_env
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(thermal_env, "evaluate", interrupted)
+    assert main(["evaluate", "--mode", "nominal"]) == 130
+    assert capsys.readouterr().err == "thermal-bench evaluate: interrupted\n"

@@ -98,6 +98,9 @@ def as_gain_array(gains, *, batch: bool = False) -> np.ndarray:
         unknown = set(gains) - set(GAIN_NAMES)
         if unknown:
             raise ValueError(f"gains has unknown keys {sorted(unknown)}; valid keys are {GAIN_NAMES}")
+        missing = [name for name in GAIN_NAMES if name not in gains]
+        if missing:
+            raise ValueError(f"gains is missing the keys {missing}; it needs all of {GAIN_NAMES}")
         arr = GainSet(**gains).to_array()
     else:
         try:
