@@ -247,8 +247,12 @@ def _saved(records: dict[str, dict]) -> int:
 
 
 def _announce_training(spec: RunSpec, ppo_dir: str | None, bar) -> None:
+    import importlib.util
+
     from baselines import ppo
 
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return  # no 'rl' extra: the run fails, and its record says why
     config = ppo_config(spec)
     root = Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR
     if not ppo.is_cached(config, root):
