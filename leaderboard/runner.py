@@ -5,8 +5,10 @@ baseline, or a PPO agent. :func:`execute_run` performs it and evaluates the resu
 controller in every mode. :func:`run_all` skips what the :class:`~leaderboard.store.RunStore`
 holds and saves each finished run at once, so an interrupted leaderboard loses nothing.
 
-Runs execute in this process (``jobs=1``), in local processes, or on a Dask cluster; each run
-depends only on its spec, so the three give the same records. Faults:
+Runs execute in this process (``jobs=1``; each run's evaluations then use every core), in
+local processes, or on a Dask cluster (one core per run: the processes or the worker's threads
+are the parallelism); each run depends only on its spec, so the three give the same records.
+Faults:
 
 * a local worker process that dies (killed, out of memory) breaks the pool: the runs it lost
   are run again in a new pool, up to :data:`MAX_POOL_RESTARTS` times, then :class:`RunnerError`;
@@ -21,6 +23,7 @@ machine's disk (``ppo_dir``), and an agent that must be trained says so and show
 
 from __future__ import annotations
 
+import functools
 import os
 import signal
 import sys
@@ -94,25 +97,27 @@ class Outcome:
         return [r for r in self.records if r["status"] != "ok"]
 
 
-def objective_function(objective: str):
-    """The batch objective of ``objective``: (n, 8) gain sets -> (n,) costs."""
+def objective_function(objective: str, workers: int | None = None):
+    """The batch objective of ``objective``: (n, 8) gain sets -> (n,) costs, on ``workers`` threads."""
     modes = OBJECTIVES[objective]
     if len(modes) == 1:
-        return lambda X: evaluate_batch(X, modes[0])["cost"]
-    return lambda X: np.mean([evaluate_batch(X, mode)["cost"] for mode in modes], axis=0)
+        return lambda X: evaluate_batch(X, modes[0], workers=workers)["cost"]
+    return lambda X: np.mean([evaluate_batch(X, mode, workers=workers)["cost"] for mode in modes], axis=0)
 
 
-def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = None, progress: bool = False) -> dict:
+def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = None, progress: bool = False,
+                workers: int | None = None) -> dict:
     """Perform one run; never raises: a failure is returned as a record with its error.
 
     ``key`` is the run key the caller computed (default: ``spec.key()``); the record also holds
-    the provenance seen where the run executed, so that a remote worker running other code is caught.
+    the provenance seen where the run executed, so that a remote worker running other code is
+    caught. ``workers`` is passed to ``evaluate_batch`` (its default: every core for a batch).
     """
     start = time.perf_counter()
     record = {"key": key or spec.key(), "spec": asdict(spec), "versions": {}, "code": ""}
     try:
         record.update(provenance(spec))
-        record.update(_perform(spec, ppo_dir, progress))
+        record.update(_perform(spec, ppo_dir, progress, workers))
         record["status"] = "ok"
         record["error"] = ""
     except Exception as err:  # recorded, and the leaderboard goes on
@@ -123,13 +128,13 @@ def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = Non
     return record
 
 
-def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool) -> dict:
+def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | None) -> dict:
     if spec.kind == "optimizer":
         import optimizers
 
         cls = optimizers.get(spec.name)
         opt = cls(thermal_env.GainSet.bounds(), seed=spec.seed, **dict(spec.options))
-        result = opt.minimize(objective_function(spec.objective), spec.budget)
+        result = opt.minimize(objective_function(spec.objective, workers), spec.budget)
         gains = result.x
         metrics = {mode: evaluate(gains, mode) for mode in MODES}
         return {"gains": gains.tolist(), "metrics": metrics, "history": result.history.tolist(),
@@ -272,7 +277,8 @@ def _run_in_processes(todo: list, jobs: int, finished: Callable[[dict], None]) -
     pending = dict((key, spec) for spec, key in todo)
     for _ in range(MAX_POOL_RESTARTS + 1):
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init)
-        futures = {pool.submit(execute_run, spec, key): key for key, spec in pending.items()}
+        # one core per run: the processes are the parallelism
+        futures = {pool.submit(execute_run, spec, key, workers=1): key for key, spec in pending.items()}
         try:
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -322,7 +328,10 @@ def _run_on_dask(todo: list, address: str, finished: Callable[[dict], None]) -> 
         raise RunnerError(f"cannot reach the Dask scheduler at {address} ({err})") from None
     with client:
         specs = {key: spec for spec, key in todo}
-        futures = client.map(execute_run, list(specs.values()), list(specs), key=[f"run-{k}" for k in specs])
+        # one core per run: a worker's threads are the parallelism
+        # (client.map's own ``workers`` names Dask workers: the argument goes in a partial)
+        futures = client.map(functools.partial(execute_run, workers=1), list(specs.values()), list(specs),
+                             key=[f"run-{k}" for k in specs])
         try:
             for future in as_completed(futures):
                 try:

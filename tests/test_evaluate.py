@@ -164,3 +164,42 @@ def test_gainset_validates_its_fields():
     with pytest.raises(ValueError, match="ke must be"):
         GainSet(1, 0, 0, ke=-0.1)
     assert GAIN_NAMES == ("kp0", "ki0", "kd0", "ke", "kec", "kup", "kui", "kud")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_any_number_of_workers_gives_the_same_bits(mode):
+    rng = np.random.default_rng(7)
+    X = GainSet.bounds()[0] + rng.random((203, 8)) * (GainSet.bounds()[1] - GainSet.bounds()[0])
+    for n in (1, 5, 20, 33, 203):
+        one = evaluate_batch(X[:n], mode, workers=1)
+        for workers in (2, 3, 7):
+            many = evaluate_batch(X[:n], mode, workers=workers)
+            for name, values in one.items():
+                assert values.tobytes() == many[name].tobytes(), (n, workers, name)
+
+
+def test_workers_split_rows_into_consecutive_ranges_of_about_equal_cost():
+    for n in (1, 4, 20, 32, 64, 600, 613, 10_000):
+        for workers in (1, 2, 3, 8):
+            ranges = lanes.split_workers(n, workers)
+            assert len(ranges) <= workers
+            assert [first for first, _ in ranges] == list(np.cumsum([0] + [c for _, c in ranges])[:-1])
+            assert sum(count for _, count in ranges) == n
+    assert lanes.split_workers(600, 2) == [(0, 304), (304, 296)]
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, "two", True])
+def test_bad_workers_are_rejected(workers):
+    with pytest.raises(ValueError, match="workers must be an integer >= 1"):
+        evaluate_batch(DEFAULT_GAINS.to_array(), workers=workers)
+
+
+def test_default_workers(monkeypatch):
+    monkeypatch.delenv("THERMAL_ENV_WORKERS", raising=False)
+    assert lanes.default_workers(lanes.PARALLEL_MIN_EPISODES - 1) == 1
+    assert lanes.default_workers(lanes.PARALLEL_MIN_EPISODES) == lanes.available_cores()
+    monkeypatch.setenv("THERMAL_ENV_WORKERS", "3")
+    assert lanes.default_workers(10_000) == 3
+    monkeypatch.setenv("THERMAL_ENV_WORKERS", "0")
+    with pytest.raises(ValueError, match="THERMAL_ENV_WORKERS must be an integer >= 1, got '0'"):
+        evaluate_batch(np.tile(DEFAULT_GAINS.to_array(), (40, 1)))

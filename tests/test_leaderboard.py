@@ -268,3 +268,13 @@ def test_the_run_key_holds_every_library_of_the_table():
     assert set(record["versions"]) == set(LIBRARIES) >= {"numpy", "numba", "scipy", "cma", "gymnasium", "nevergrad",
                                                           "pyswarms", "stable-baselines3", "torch"}
     assert record["key"] == spec.key() and len(record["code"]) == 12
+
+
+def test_a_run_told_one_worker_evaluates_on_one_core(monkeypatch):
+    from thermal_env import lanes
+
+    seen = []
+    real = lanes.run_batch
+    monkeypatch.setattr(lanes, "run_batch", lambda *args: (seen.append(args[-1]), real(*args))[1])
+    runner.execute_run(runner.RunSpec("optimizer", "pso", "pso", 0, 40), workers=1)
+    assert seen and set(seen) == {1}

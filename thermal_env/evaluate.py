@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import lanes
 from .gains import as_gain_array
 from .loop import METRIC_NAMES, ClosedLoop, batch_metrics, metric_names, metrics_dict
 from .scenario import Scenario
@@ -14,7 +15,7 @@ from .spec import N_SAMPLES, SAMPLE_TIME_S
 __all__ = ["METRIC_NAMES", "metric_names", "evaluate", "evaluate_batch", "simulate", "Trajectory"]
 
 
-def evaluate_batch(gains, mode: str | Scenario = "nominal") -> dict[str, np.ndarray]:
+def evaluate_batch(gains, mode: str | Scenario = "nominal", *, workers: int | None = None) -> dict[str, np.ndarray]:
     """Score many gain sets at once: the optimisers' objective.
 
     Parameters
@@ -24,6 +25,12 @@ def evaluate_batch(gains, mode: str | Scenario = "nominal") -> dict[str, np.ndar
     mode : str or Scenario
         ``"nominal"``, ``"disturbance"``, ``"composite"``, ``"drift"`` or any
         :class:`~thermal_env.Scenario` (your own plant, load step or drift).
+    workers : int, optional
+        Threads that share the batch (each takes consecutive rows; the results are the same
+        bits for any number). Default: ``$THERMAL_ENV_WORKERS`` if set, else every core of
+        this process for batches of ``lanes.PARALLEL_MIN_EPISODES`` (32) or more episodes
+        and one core below. Pass ``workers=1`` inside processes or threads that already
+        share the machine (the leaderboard does).
 
     Returns
     -------
@@ -31,7 +38,9 @@ def evaluate_batch(gains, mode: str | Scenario = "nominal") -> dict[str, np.ndar
         Each metric of :func:`metric_names` (SPEC section 5) as an array of shape (n,).
         ``out["cost"]`` is the objective J = ITAE + 1e-3 ISU.
     """
-    out = batch_metrics(as_gain_array(gains, batch=True), mode)
+    arr = as_gain_array(gains, batch=True)
+    workers = lanes.default_workers(arr.shape[0]) if workers is None else lanes.check_workers(workers)
+    out = batch_metrics(arr, mode, workers)
     return {name: out[:, METRIC_NAMES.index(name)] for name in metric_names(mode)}
 
 

@@ -5,12 +5,19 @@
 compile-time constants, so that LLVM vectorises the arithmetic over episodes; a last single
 episode runs through :func:`thermal_env.kernel.advance`. Every group gives the numbers that
 one episode alone gives, to the last bit (the tests check it).
+
+With ``workers > 1`` the groups are dealt out, in consecutive runs of rows of about equal cost,
+to that many threads; the compiled kernels release the GIL (``nogil``), each thread has its own
+state buffer, and since no episode's numbers depend on its group, the results are the same
+bits for any number of workers.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -18,7 +25,8 @@ import numpy as np
 from . import kernel
 from .spec import N_SAMPLES
 
-__all__ = ["LANE_WIDTHS", "split_batch", "run_batch"]
+__all__ = ["LANE_WIDTHS", "split_batch", "run_batch", "split_workers", "available_cores", "default_workers",
+           "PARALLEL_MIN_EPISODES"]
 
 # (width, more than): groups of a width while more than that many episodes are left (split_batch)
 _SPLIT_RULE = ((16, 12), (8, 4), (4, 1))
@@ -39,22 +47,22 @@ def _group(L, S, gains, first, n_lanes, table, plant, delay, split, out):
         kernel.finalise(S, L, lane, out[first + lane])
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def _run_lanes_16(S, gains, first, n_lanes, table, plant, delay, split, out):
     _group(16, S, gains, first, n_lanes, table, plant, delay, split, out)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def _run_lanes_8(S, gains, first, n_lanes, table, plant, delay, split, out):
     _group(8, S, gains, first, n_lanes, table, plant, delay, split, out)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def _run_lanes_4(S, gains, first, n_lanes, table, plant, delay, split, out):
     _group(4, S, gains, first, n_lanes, table, plant, delay, split, out)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", nogil=True)
 def _run_one_by_one(S, gains, first, count, table, plant, delay, split, out):
     no_noise = np.empty((0, 0))
     no_external = np.empty((0, 0))
@@ -99,21 +107,89 @@ def cache_aligned_empty(n: int) -> np.ndarray:
     return buffer[start:start + n]
 
 
-def run_batch(gains: np.ndarray, table: np.ndarray, plant: np.ndarray, delay: int, split: int, out: np.ndarray) -> None:
+#: Estimated cost of a group per episode slot, in ns per sample (split_batch's measurements).
+_GROUP_COST_NS = {16: 150.0, 8: 82.0, 4: 52.0, 1: 35.0}
+#: The smallest batch that ``default_workers`` spreads over several cores. Below it the
+#: threads' start (about 0.1 ms) is not repaid: measured with ``benchmarks/bench_evaluate.py``.
+PARALLEL_MIN_EPISODES = 32
+#: Environment variable that sets the default number of workers (for processes that share
+#: the machine: the leaderboard's local workers set it to 1).
+WORKERS_ENV = "THERMAL_ENV_WORKERS"
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, where the OS tells)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def default_workers(n_episodes: int) -> int:
+    """``$THERMAL_ENV_WORKERS`` if set; else every core for ``PARALLEL_MIN_EPISODES`` or more episodes, else 1."""
+    text = os.environ.get(WORKERS_ENV)
+    if text is not None:
+        return check_workers(text, WORKERS_ENV)
+    return available_cores() if n_episodes >= PARALLEL_MIN_EPISODES else 1
+
+
+def check_workers(value, name: str = "workers") -> int:
+    """``value`` as a number of workers; ValueError naming ``name`` unless an integer >= 1."""
+    try:
+        workers = int(value)
+    except (TypeError, ValueError):
+        workers = 0
+    if workers < 1 or isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return workers
+
+
+def split_workers(n: int, workers: int) -> list[tuple[int, int]]:
+    """Consecutive row ranges ``(first, count)`` of about equal cost, one per worker (at most ``workers``)."""
+    groups = split_batch(n)
+    costs = [_GROUP_COST_NS[width] * (count if width == 1 else 1) for width, count in groups]
+    total = sum(costs)
+    ranges, first, count, spent = [], 0, 0, 0.0
+    for (_, size), cost in zip(groups, costs, strict=True):
+        if count and spent + cost / 2 > total * (len(ranges) + 1) / workers:
+            ranges.append((first, count))
+            first, count = first + count, 0
+        count += size
+        spent += cost
+    if count:
+        ranges.append((first, count))
+    return ranges
+
+
+def run_batch(gains: np.ndarray, table: np.ndarray, plant: np.ndarray, delay: int, split: int, out: np.ndarray,
+              workers: int = 1) -> None:
     """Run full fuzzy-PID episodes for each row of ``gains`` (n, 8) into ``out`` (n, n_metrics).
 
     ``plant``, ``delay`` and ``split`` are a :class:`~thermal_env.scenario.PlantProfile`'s
-    ``coefficients``, ``delay_samples`` and ``segment_split``.
+    ``coefficients``, ``delay_samples`` and ``segment_split``; ``workers`` threads share the rows.
     """
+    ranges = split_workers(gains.shape[0], workers)
+    if len(ranges) <= 1:
+        _run_rows(gains, 0, gains.shape[0], table, plant, delay, split, out)
+        return
+    with ThreadPoolExecutor(max_workers=len(ranges) - 1, thread_name_prefix="thermal-env") as pool:
+        futures = [pool.submit(_run_rows, gains, first, count, table, plant, delay, split, out)
+                   for first, count in ranges[1:]]
+        _run_rows(gains, *ranges[0], table, plant, delay, split, out)  # this thread takes the first share
+        for future in futures:
+            future.result()
+
+
+def _run_rows(gains, first, count, table, plant, delay, split, out) -> None:
+    """Rows ``first .. first + count - 1`` of ``gains``, group by group, with a state buffer of their own."""
     S = cache_aligned_empty(kernel.state_size(delay, LANE_WIDTHS[0]))
-    first = 0
-    for width, count in split_batch(gains.shape[0]):
-        args = (S, gains, first, count, table, plant, delay, split, out)
+    for width, size in split_batch(count):
+        args = (S, gains, first, size, table, plant, delay, split, out)
         if width == 1:
             _run_one_by_one(*args)
         else:
             _compiled_with_slp(_LANE_KERNELS[width], args)(*args)
-        first += count
+        first += size
 
 
 _COMPILE_LOCK = threading.Lock()

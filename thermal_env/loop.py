@@ -36,11 +36,12 @@ def metrics_dict(row: np.ndarray, mode: str | Scenario) -> dict[str, float]:
     return {name: float(row[METRIC_NAMES.index(name)]) for name in metric_names(mode)}
 
 
-def batch_metrics(gains: np.ndarray, mode: str | Scenario = "nominal") -> np.ndarray:
+def batch_metrics(gains: np.ndarray, mode: str | Scenario = "nominal", workers: int = 1) -> np.ndarray:
     """Whole fuzzy-PID episodes for the rows of ``gains`` (n, 8): the metrics, (n, len(METRIC_NAMES))."""
     profile = plant_profile(as_scenario(mode))
     out = np.empty((gains.shape[0], len(METRIC_NAMES)))
-    lanes.run_batch(gains, fuzzy_table(), profile.coefficients, profile.delay_samples, profile.segment_split, out)
+    lanes.run_batch(gains, fuzzy_table(), profile.coefficients, profile.delay_samples, profile.segment_split, out,
+                    workers)
     return out
 
 
