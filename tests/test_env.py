@@ -166,3 +166,32 @@ def test_policy_output_is_in_action_space():
     action = FuzzyPIDPolicy()(obs)
     assert env.action_space.contains(action)
     assert thermal_env.VERSION == "ThermalFOPDT-v0"
+
+
+@pytest.mark.parametrize("action_type", ["gains", "heater"])
+def test_the_fast_step_gives_the_reference_arithmetic_bit_for_bit(action_type):
+    # step() validates, clips and builds the observation with Python floats; the reference is
+    # numpy's clip of the action and of the float32 observation against the Box's bounds.
+    from thermal_env.loop import ClosedLoop
+    from thermal_env.spec import U_MAX, U_MIN
+
+    env = ThermalFOPDTEnv(mode="disturbance", action_type=action_type, noise_std_c=0.2)
+    obs, _ = env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    n = 3 if action_type == "gains" else 1
+    reference = ClosedLoop("disturbance", env.gains, source="phi" if action_type == "gains" else "heater")
+    noise_rng, _ = gym.utils.seeding.np_random(5)  # the env's own draw at reset(seed=5)
+    reference.reset(None, noise_rng.normal(0.0, 0.2, 10_000))
+    truncated = False
+    while not truncated:
+        action = (rng.normal(0.0, 2.0, n) * 10.0 ** rng.integers(-3, 4)).astype(np.float32)
+        clipped = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        if action_type == "heater":
+            clipped = U_MIN + (clipped[0] + 1.0) * 0.5 * (U_MAX - U_MIN)
+        before = reference.cost
+        reference.advance(1, clipped)
+        expected = np.clip(np.array(reference.observation(), dtype=np.float32), env.observation_space.low,
+                           env.observation_space.high)
+        obs, reward, _, truncated, _ = env.step(action)
+        assert obs.tobytes() == expected.tobytes()
+        assert reward == -(reference.cost - before) / REWARD_SCALE

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -25,6 +26,8 @@ _RANDOMIZE_KEYS = ("gain", "time_constant_s", "dead_time_s")
 #: (|y| <= K * u_max = 300 degC), so that clipping to them never acts in practice.
 OBSERVATION_BOUND = np.array([1e4, 1e6, 1e8, U_MAX, 1.0], dtype=np.float32)
 _OBSERVATION_LOW = np.array([-1e4, -1e6, -1e8, U_MIN, 0.0], dtype=np.float32)
+_LOW_FLOATS = tuple(_OBSERVATION_LOW.tolist())
+_HIGH_FLOATS = tuple(OBSERVATION_BOUND.tolist())
 
 
 class ThermalFOPDTEnv(gym.Env):
@@ -150,6 +153,7 @@ class ThermalFOPDTEnv(gym.Env):
         self.render_mode = render_mode
 
         n_act = 3 if action_type == "gains" else 1
+        self._n_actions = n_act
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         self.observation_space = spaces.Box(low=_OBSERVATION_LOW, high=OBSERVATION_BOUND, dtype=np.float32)
         source = "phi" if action_type == "gains" else "heater"
@@ -167,12 +171,14 @@ class ThermalFOPDTEnv(gym.Env):
     def step(self, action):
         if self._needs_reset:
             raise RuntimeError("call reset() before step(), and after an episode has ended")
-        act = np.asarray(action, dtype=np.float64).reshape(-1)
-        if act.shape != self.action_space.shape:
+        # Python floats, not numpy calls, on this hot path: np.isfinite and np.clip on three
+        # numbers cost 3.5 us of a 10 us step. The same IEEE operations give the same bits.
+        act = np.asarray(action, dtype=np.float64).ravel().tolist()
+        if len(act) != self._n_actions:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {np.shape(action)}")
-        if not np.all(np.isfinite(act)):
+        if not all(map(math.isfinite, act)):
             raise ValueError(f"action must be finite numbers in [-1, 1], got {action!r}")
-        act = np.clip(act, -1.0, 1.0)
+        act = [-1.0 if a < -1.0 else 1.0 if a > 1.0 else a for a in act]
         if self.action_type == "heater":
             act = U_MIN + (act[0] + 1.0) * 0.5 * (U_MAX - U_MIN)
         loop = self._loop
@@ -200,8 +206,11 @@ class ThermalFOPDTEnv(gym.Env):
         return response_image(trajectory["y"], trajectory["u"], title=f"{VERSION} ({self.mode})")
 
     def _observation(self) -> np.ndarray:
-        obs = np.array(self._loop.observation(), dtype=np.float32)
-        return np.clip(obs, _OBSERVATION_LOW, OBSERVATION_BOUND)
+        # Clipped in float64, then rounded to float32: the same bits as rounding first and
+        # clipping in float32, because every bound is a float32 number (and rounding is monotonic).
+        return np.array([lo if x < lo else hi if x > hi else x
+                         for x, lo, hi in zip(self._loop.observation(), _LOW_FLOATS, _HIGH_FLOATS, strict=True)],
+                        dtype=np.float32)
 
     def _draw_scenario(self) -> Scenario:
         # a fixed order of draws, so that a seed gives the same plant whatever the dict's order

@@ -22,6 +22,10 @@ METRIC_NAMES = kernel.METRIC_NAMES
 SOURCES: dict[str, int] = {"fuzzy": kernel.SOURCE_FUZZY, "phi": kernel.SOURCE_PHI, "heater": kernel.SOURCE_HEATER}
 _ACTION_SIZE = {kernel.SOURCE_FUZZY: 0, kernel.SOURCE_PHI: 3, kernel.SOURCE_HEATER: 1}
 _ROW = kernel.ROW
+#: The state rows the observation reads, as one slice, and each one's place in it.
+_OBSERVED_ROWS = tuple(_ROW[name] for name in ("k", "e", "e_prev", "integral", "u"))
+_OBSERVED = slice(min(_OBSERVED_ROWS), max(_OBSERVED_ROWS) + 1)
+_OBSERVED_AT = tuple(row - _OBSERVED.start for row in _OBSERVED_ROWS)
 
 
 def metric_names(mode: str | Scenario) -> tuple[str, ...]:
@@ -141,9 +145,10 @@ class ClosedLoop:
 
     def observation(self) -> tuple[float, float, float, float, float]:
         """``(e, ec, integral, u_prev, t / H)`` at the next sample, as the env observes them."""
-        e = self._get("e")
-        ec = (e - self._get("e_prev")) / SAMPLE_TIME_S
-        return e, ec, self._get("integral"), self._get("u"), self.k * SAMPLE_TIME_S / HORIZON_S
+        # one read of the rows the observation needs (the env calls this every step)
+        rows = self._state[_OBSERVED].tolist()
+        k, e, e_prev, integral, u = (rows[i] for i in _OBSERVED_AT)
+        return e, (e - e_prev) / SAMPLE_TIME_S, integral, u, int(k) * SAMPLE_TIME_S / HORIZON_S
 
     def metrics(self) -> dict[str, float]:
         """The metrics of SPEC section 5 over the whole episode (call when :attr:`done`)."""
