@@ -265,6 +265,17 @@ def _announce_training(spec: RunSpec, ppo_dir: str | None, bar) -> None:
                   file=sys.stderr)
 
 
+def remote_workers() -> int:
+    """Threads per run on local worker processes and Dask workers: 1, or ``$THERMAL_ENV_WORKERS``.
+
+    The processes (or a Dask worker's threads) are the parallelism there; a run that also used
+    every core would oversubscribe the machine.
+    """
+    from thermal_env.lanes import WORKERS_ENV, check_workers
+
+    return check_workers(os.environ.get(WORKERS_ENV, "1"), WORKERS_ENV)
+
+
 def _worker_init() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     # Ctrl-C reaches the whole process group: the parent stops the workers, they must not
@@ -278,7 +289,7 @@ def _run_in_processes(todo: list, jobs: int, finished: Callable[[dict], None]) -
     for _ in range(MAX_POOL_RESTARTS + 1):
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init)
         # one core per run: the processes are the parallelism
-        futures = {pool.submit(execute_run, spec, key, workers=1): key for key, spec in pending.items()}
+        futures = {pool.submit(execute_run, spec, key, workers=remote_workers()): key for key, spec in pending.items()}
         try:
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -330,7 +341,7 @@ def _run_on_dask(todo: list, address: str, finished: Callable[[dict], None]) -> 
         specs = {key: spec for spec, key in todo}
         # one core per run: a worker's threads are the parallelism
         # (client.map's own ``workers`` names Dask workers: the argument goes in a partial)
-        futures = client.map(functools.partial(execute_run, workers=1), list(specs.values()), list(specs),
+        futures = client.map(functools.partial(execute_run, workers=remote_workers()), list(specs.values()), list(specs),
                              key=[f"run-{k}" for k in specs])
         try:
             for future in as_completed(futures):

@@ -278,3 +278,7 @@ def test_a_run_told_one_worker_evaluates_on_one_core(monkeypatch):
     monkeypatch.setattr(lanes, "run_batch", lambda *args: (seen.append(args[-1]), real(*args))[1])
     runner.execute_run(runner.RunSpec("optimizer", "pso", "pso", 0, 40), workers=1)
     assert seen and set(seen) == {1}
+    monkeypatch.delenv("THERMAL_ENV_WORKERS", raising=False)
+    assert runner.remote_workers() == 1  # what the pool and Dask paths pass to each run
+    monkeypatch.setenv("THERMAL_ENV_WORKERS", "2")
+    assert runner.remote_workers() == 2
