@@ -38,7 +38,7 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
         out.append(
             f"**LMPSO < IPSO < PSO in cost: {'holds' if holds else 'does not hold'} here.** Median nominal cost: "
             f"PSO {fmt(c['pso'])}, IPSO {fmt(c['ipso'])}, LMPSO {fmt(c['lmpso'])} (order {order}); "
-            f"Holm-corrected Mann-Whitney p of LMPSO vs IPSO {p_text(p_i)}, vs PSO {p_text(p_p)}."
+            f"paired Wilcoxon p of LMPSO vs IPSO {p_text(p_i)}, vs PSO {p_text(p_p)} (Holm over the whole family)."
         )
         s = {k: med.loc[k, "settling_time_s_median"] for k in ("pso", "ipso", "lmpso")}
         vs_ipso = (1 - s["lmpso"] / s["ipso"]) * 100

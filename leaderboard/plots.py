@@ -15,7 +15,7 @@ from thermal_env import simulate
 from thermal_env.floors import full_heat_response
 from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C
 
-__all__ = ["convergence", "responses", "beta_sensitivity", "final_costs"]
+__all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference"]
 
 
 def _figure(*grid, figsize, **kwargs):
@@ -92,4 +92,15 @@ def final_costs(costs: dict[str, np.ndarray], path: Path, floor: float) -> None:
     ax.tick_params(axis="x", labelrotation=30)
     for label in ax.get_xticklabels():
         label.set_horizontalalignment("right")
+    _save(fig, path)
+
+
+def critical_difference(ranks, significance, path: Path, title: str) -> None:
+    """Critical-difference diagram: mean ranks, with a bar joining optimisers the Nemenyi test
+    cannot tell apart at 5 % (``scikit_posthocs.critical_difference_diagram``)."""
+    import scikit_posthocs
+
+    fig, ax = _figure(figsize=(7.5, 2.8))
+    scikit_posthocs.critical_difference_diagram(ranks, significance, ax=ax)
+    ax.set_title(title)
     _save(fig, path)

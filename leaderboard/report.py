@@ -18,6 +18,8 @@ from . import paper, plots, stats
 from .plan import SENSITIVITY_BETAS, beta_label, is_beta_variant
 from .tables import (
     TABLE_METRICS,
+    comparisons,
+    fmt,
     main_experiment,
     markdown_table,
     median_run,
@@ -40,7 +42,8 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
     out.mkdir(parents=True, exist_ok=True)
     runs = runs_table(records)
     runs.to_csv(out / "runs.csv", index=False)
-    tables = {mode: mode_table(runs, mode) for mode in MODES}
+    paired = comparisons(runs)
+    tables = {mode: mode_table(runs, mode, paired=paired) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)
 
     ok_opt = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"]
@@ -56,6 +59,7 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
     pd.DataFrame(conv_rows).to_csv(out / "convergence_median.csv", index=False)
 
     files = _figures(runs, histories, histories_arr, out)
+    files.update(_cd_figure(runs, out))
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files))
     return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", **files}
 
@@ -87,6 +91,23 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
         files["beta"] = out / "beta_sensitivity.png"
         plots.beta_sensitivity(betas, files["beta"])
     return files
+
+
+def _nominal_pivot(runs: pd.DataFrame, mode: str = "nominal") -> pd.DataFrame:
+    main = main_experiment(runs)
+    main = main[(main["mode"] == mode) & (main["kind"] == "optimizer") & (main["status"] == "ok")]
+    return main.pivot_table(index="seed", columns="controller", values="cost").dropna()
+
+
+def _cd_figure(runs: pd.DataFrame, out: Path) -> dict[str, Path]:
+    pivot = _nominal_pivot(runs)
+    if pivot.shape[0] < 2 or pivot.shape[1] < 3:
+        return {}
+    path = out / "critical_difference.png"
+    ranks = pivot.rank(axis=1).mean(axis=0)
+    plots.critical_difference(ranks, stats.nemenyi(pivot), path,
+                              f"Mean rank over {pivot.shape[0]} seeds, nominal cost (Friedman, Nemenyi at 5 %)")
+    return {"critical_difference": path}
 
 
 def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict, files: dict[str, Path]) -> str:
@@ -125,7 +146,8 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
     headers = ["rank", "controller", "kind", "n", "cost", "ITAE", "settling time s", "overshoot %"]
     if disturbance:
         headers += ["peak deviation degC", "recovery s"]
-    headers += ["ITAE / floor", "settling / floor", f"p vs {reference.upper()} (Holm)"]
+    headers += ["ITAE / floor", "settling / floor", f"p vs {reference.upper()} (Wilcoxon, Holm)",
+                f"paired cost diff. vs {reference.upper()} [95 % CI]", "P(beats it) [95 % CI]", "verdict (ROPE 1 %)"]
     rows = []
     for _, r in table.iterrows():
         cells = [str(r["rank"]), r["controller"] + (f" ({r['n_failed']} failed)" if r["n_failed"] else ""),
@@ -134,15 +156,30 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
         if disturbance:
             cells += [summary_cell(r, "peak_deviation"), summary_cell(r, "recovery_time_s")]
         cells += [f"{r['itae_floor_ratio']:.2f}", f"{r['settling_floor_ratio']:.2f}", p_text(r["p_vs_ref_holm"])]
+        cells += _comparison_cells(r)
         rows.append(cells)
     md += [markdown_table(headers, rows), "", _friedman_line(runs, mode), ""]
     return md
 
 
+def _comparison_cells(r: pd.Series) -> list[str]:
+    if not np.isfinite(r["diff_vs_ref_median"]):
+        return ["n/a", "n/a", "n/a"]
+    return [f"{fmt(r['diff_vs_ref_median'])} [{fmt(r['diff_vs_ref_low'])}, {fmt(r['diff_vs_ref_high'])}]",
+            f"{r['p_beats_ref']:.2f} [{r['p_beats_ref_low']:.2f}, {r['p_beats_ref_high']:.2f}]",
+            _verdict_text(r)]
+
+
+def _verdict_text(r: pd.Series) -> str:
+    posterior = {"worse": r["posterior_worse"], "equivalent": r["posterior_rope"], "better": r["posterior_better"]}
+    if r["verdict"] in posterior:
+        return f"{r['verdict']} (P = {posterior[r['verdict']]:.3f})"
+    likeliest = max(posterior, key=posterior.get)
+    return f"undecided (P({likeliest}) = {posterior[likeliest]:.3f})"
+
+
 def _friedman_line(runs: pd.DataFrame, mode: str) -> str:
-    main = main_experiment(runs)
-    main = main[(main["mode"] == mode) & (main["kind"] == "optimizer") & (main["status"] == "ok")]
-    pivot = main.pivot_table(index="seed", columns="controller", values="cost")
+    pivot = _nominal_pivot(runs, mode)
     stat, p, ranks = stats.friedman(pivot)
     if np.isfinite(p):
         return (f"Friedman test across optimisers (seeds as blocks): chi2 = {stat:.1f}, p = {p_text(p)}. "

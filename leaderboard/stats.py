@@ -1,19 +1,42 @@
-"""Statistics of the leaderboard (scipy.stats): summaries, tests against LMPSO, Friedman ranks.
+"""Statistics of the leaderboard: summaries, paired comparisons with a reference, Friedman ranks.
 
-Seeds do not pair runs here: seed s of one optimiser and seed s of another draw different
-random streams and share nothing, so the comparison against LMPSO is the unpaired two-sided
-Mann-Whitney U test, Holm-corrected over the optimisers compared in a mode. The Friedman test
-treats seeds as blocks, as optimiser benchmarks conventionally do; read it as a global check of
-"all optimisers alike", not as a paired design.
+The design is paired: seed s gives PSO, IPSO, LMPSO (with any beta) and random search the same
+initial population (common random numbers; the tests check it), and every optimiser the same
+seed. So a candidate is compared with the reference optimiser on the costs of the same seeds:
+
+* the two-sided **Wilcoxon signed-rank test** (``scipy.stats.wilcoxon``; zero differences
+  dropped, as Wilcoxon proposed), Holm-corrected over the whole declared family (every optimiser
+  against the reference in every mode);
+* the **effect size**: the median paired difference (candidate minus reference; negative: the
+  candidate is better) and the probability that the candidate beats the reference on a seed
+  (ties count half), each with a 95 % percentile-bootstrap interval (``scipy.stats.bootstrap``,
+  2 000 resamples, seeded: the report is reproducible);
+* a **practical-equivalence verdict** with a region of practical equivalence (ROPE) of 1 % of
+  the reference's median cost: the Bayesian signed-rank test (``baycomp``; Benavoli et al.,
+  "Time for a change", JMLR 2017), 10 000 posterior samples, seeded; "better", "worse" or
+  "equivalent" when that posterior probability is at least 0.95, else "undecided".
+
+The Friedman test uses seeds as blocks, with the Nemenyi post-hoc test (``scikit-posthocs``)
+behind the critical-difference diagram.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["summarise", "holm", "mann_whitney_vs", "friedman"]
+__all__ = ["summarise", "holm", "friedman", "paired_comparison", "PairedComparison", "ROPE_FRACTION",
+           "POSTERIOR_THRESHOLD", "nemenyi"]
+
+#: The region of practical equivalence: differences within 1 % of the reference's median cost.
+ROPE_FRACTION = 0.01
+#: Posterior probability above which the Bayesian signed-rank test gives a verdict.
+POSTERIOR_THRESHOLD = 0.95
+_BOOTSTRAP_RESAMPLES = 2000
+_POSTERIOR_SAMPLES = 10_000
 
 
 def summarise(values: np.ndarray) -> tuple[float, float, float]:
@@ -45,15 +68,62 @@ def holm(p_values: dict[str, float]) -> dict[str, float]:
     return adjusted
 
 
-def mann_whitney_vs(reference: np.ndarray, others: dict[str, np.ndarray]) -> dict[str, float]:
-    """Two-sided Mann-Whitney U p-value of each sample against ``reference`` (NaN if n < 2)."""
-    out = {}
-    for name, sample in others.items():
-        if len(sample) < 2 or len(reference) < 2:
-            out[name] = np.nan
-        else:
-            out[name] = float(stats.mannwhitneyu(sample, reference, alternative="two-sided").pvalue)
-    return out
+@dataclass(frozen=True)
+class PairedComparison:
+    """A candidate against the reference on the same seeds (costs: lower is better)."""
+
+    n: int  # seeds both have
+    p_value: float  # two-sided Wilcoxon signed-rank
+    median_diff: float  # median of candidate - reference
+    median_diff_ci: tuple[float, float]
+    p_better: float  # share of seeds where the candidate is lower (ties half)
+    p_better_ci: tuple[float, float]
+    posterior: tuple[float, float, float]  # P(worse), P(within the ROPE), P(better)
+    verdict: str  # "better", "worse", "equivalent" or "undecided"
+
+
+def paired_comparison(candidate: pd.Series, reference: pd.Series, seed: int = 0) -> PairedComparison:
+    """Compare two cost series indexed by seed, on the seeds they share (see the module docstring)."""
+    from baycomp import SignedRankTest
+
+    shared = candidate.index.intersection(reference.index).sort_values()
+    a = candidate.loc[shared].to_numpy(dtype=float)
+    b = reference.loc[shared].to_numpy(dtype=float)
+    finite = np.isfinite(a) & np.isfinite(b)
+    a, b = a[finite], b[finite]
+    n = a.size
+    nan2 = (np.nan, np.nan)
+    if n < 2:
+        return PairedComparison(n, np.nan, np.nan, nan2, np.nan, nan2, (np.nan,) * 3, "undecided")
+    d = a - b
+    p_value = 1.0 if not np.any(d) else float(stats.wilcoxon(a, b, zero_method="wilcox").pvalue)
+    rope = ROPE_FRACTION * float(np.median(b))
+    worse, within, better = SignedRankTest.probs(a, b, rope=rope, nsamples=_POSTERIOR_SAMPLES, random_state=seed)
+    posterior = (float(worse), float(within), float(better))
+    verdict = next((name for name, prob in zip(("worse", "equivalent", "better"), posterior, strict=True)
+                    if prob >= POSTERIOR_THRESHOLD), "undecided")
+    return PairedComparison(n, p_value, float(np.median(d)), _bootstrap_ci(d, np.median, seed),
+                            float(_beats(d)), _bootstrap_ci(d, _beats, seed), posterior, verdict)
+
+
+def _beats(d: np.ndarray, axis: int = -1):
+    return np.mean(d < 0, axis=axis) + 0.5 * np.mean(d == 0, axis=axis)
+
+
+def _bootstrap_ci(d: np.ndarray, statistic, seed: int) -> tuple[float, float]:
+    if np.all(d == d[0]):
+        value = float(statistic(d))
+        return value, value  # every resample is the same: the interval is the point
+    result = stats.bootstrap((d,), statistic, n_resamples=_BOOTSTRAP_RESAMPLES, confidence_level=0.95,
+                             method="percentile", vectorized=True, rng=np.random.default_rng(seed))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def nemenyi(table: pd.DataFrame) -> pd.DataFrame:
+    """Nemenyi post-hoc p-values after Friedman over a (seeds x optimisers) table (scikit-posthocs)."""
+    import scikit_posthocs
+
+    return scikit_posthocs.posthoc_nemenyi_friedman(table.dropna())
 
 
 def friedman(table: pd.DataFrame) -> tuple[float, float, pd.Series]:

@@ -14,7 +14,7 @@ from . import stats
 from .plan import is_beta_variant
 from .store import spec_hash
 
-__all__ = ["runs_table", "mode_table", "TABLE_METRICS"]
+__all__ = ["runs_table", "mode_table", "comparisons", "TABLE_METRICS", "COMPARISON_COLUMNS"]
 
 TABLE_METRICS = ("cost", "itae", "settling_time_s", "overshoot_pct")
 
@@ -87,17 +87,53 @@ def p_text(p: float) -> str:
     return f"{p:.1e}" if p < 1e-3 else f"{p:.3f}"
 
 
-def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso") -> pd.DataFrame:
-    """The leaderboard of one mode: one row per controller (main experiment only)."""
+#: The columns of a paired comparison with the reference, in leaderboard.csv.
+COMPARISON_COLUMNS = ("n_pairs", "p_vs_ref", "p_vs_ref_holm", "diff_vs_ref_median", "diff_vs_ref_low", "diff_vs_ref_high",
+                      "p_beats_ref", "p_beats_ref_low", "p_beats_ref_high", "posterior_worse", "posterior_rope",
+                      "posterior_better", "verdict")
+
+
+def comparisons(runs: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
+    """Every optimiser of the main experiment against ``reference`` in every mode, paired by seed.
+
+    One row per (mode, controller); ``p_vs_ref_holm`` is Holm-corrected over all the rows: the
+    declared family is every optimiser against the reference in every mode.
+    """
+    data = main_experiment(runs)
+    ok = data[(data["status"] == "ok") & (data["kind"] == "optimizer")]
+    rows = []
+    for mode in MODES:
+        costs = {c: g.set_index("seed")["cost"] for c, g in ok[ok["mode"] == mode].groupby("controller")}
+        if reference not in costs:
+            continue
+        for controller, series in costs.items():
+            if controller == reference:
+                continue
+            c = stats.paired_comparison(series, costs[reference])
+            rows.append({"mode": mode, "controller": controller, "n_pairs": c.n, "p_vs_ref": c.p_value,
+                         "diff_vs_ref_median": c.median_diff, "diff_vs_ref_low": c.median_diff_ci[0],
+                         "diff_vs_ref_high": c.median_diff_ci[1], "p_beats_ref": c.p_better,
+                         "p_beats_ref_low": c.p_better_ci[0], "p_beats_ref_high": c.p_better_ci[1],
+                         "posterior_worse": c.posterior[0], "posterior_rope": c.posterior[1],
+                         "posterior_better": c.posterior[2], "verdict": c.verdict})
+    table = pd.DataFrame(rows, columns=["mode", "controller", *COMPARISON_COLUMNS])
+    adjusted = stats.holm({i: p for i, p in enumerate(table["p_vs_ref"])})
+    table["p_vs_ref_holm"] = [adjusted[i] for i in range(len(table))]
+    return table
+
+
+def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso",
+               paired: pd.DataFrame | None = None) -> pd.DataFrame:
+    """The leaderboard of one mode: one row per controller (main experiment only).
+
+    ``paired`` is :func:`comparisons`' table (computed if not given); its columns are joined
+    to the optimisers' rows.
+    """
+    paired = comparisons(runs, reference) if paired is None else paired
+    paired = paired[paired["mode"] == mode].set_index("controller")
     data = main_experiment(runs)
     data = data[data["mode"] == mode]
     floor = physical_floor(mode)
-    ok = data[data["status"] == "ok"]
-    optimizer_costs = {c: g["cost"].to_numpy() for c, g in ok[ok["kind"] == "optimizer"].groupby("controller")}
-    ref = optimizer_costs.get(reference, np.array([]))
-    others = {c: v for c, v in optimizer_costs.items() if c != reference}
-    raw = stats.mann_whitney_vs(ref, others)
-    adjusted = stats.holm(raw)
     rows = []
     for controller, group in data.groupby("controller"):
         good = group[group["status"] == "ok"]
@@ -109,8 +145,9 @@ def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso") -> pd.Da
         row["itae_floor_ratio"] = row["itae_median"] / floor["itae"]
         row["settling_floor_ratio"] = row["settling_time_s_median"] / floor["settling_time_s"]
         row["reference"] = reference
-        row["p_vs_ref"] = raw.get(controller, np.nan)
-        row["p_vs_ref_holm"] = adjusted.get(controller, np.nan)
+        for column in COMPARISON_COLUMNS:
+            row[column] = paired.loc[controller, column] if controller in paired.index else (
+                "" if column == "verdict" else np.nan)
         rows.append(row)
     table = pd.DataFrame(rows).sort_values(["cost_median", "controller"]).reset_index(drop=True)
     table.insert(0, "rank", np.arange(1, len(table) + 1))

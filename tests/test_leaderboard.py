@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 import optimizers
-from leaderboard import runner
+import thermal_env
+from leaderboard import runner, stats
 from leaderboard.cli import main
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES
 
@@ -51,7 +52,8 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     assert nominal["cost_median"].is_monotonic_increasing
     assert (board["itae_floor_ratio"] >= 1).all()
     md = (out / "leaderboard.md").read_text()
-    for text in ("What the paper claims", "Mode `disturbance`", "p vs LMPSO (Holm)", "Friedman", "Table 3",
+    for text in ("What the paper claims", "Mode `disturbance`", "p vs LMPSO (Wilcoxon, Holm)", "verdict (ROPE 1 %)",
+                 "Friedman", "Table 3",
                  "E: LMPSO", "![convergence](convergence.png)", "beta = 1.5"):
         assert text in md, text
 
@@ -282,3 +284,42 @@ def test_a_run_told_one_worker_evaluates_on_one_core(monkeypatch):
     assert runner.remote_workers() == 1  # what the pool and Dask paths pass to each run
     monkeypatch.setenv("THERMAL_ENV_WORKERS", "2")
     assert runner.remote_workers() == 2
+
+
+def test_common_random_numbers_seed_s_gives_the_swarms_one_initial_population():
+    bounds = thermal_env.GainSet.bounds()
+    for seed in (0, 7):
+        first = {name: optimizers.get(name)(bounds, seed=seed).ask() for name in ("pso", "ipso", "lmpso", "random")}
+        assert all(np.array_equal(x, first["pso"]) for x in first.values())
+        beta2 = optimizers.get("lmpso")(bounds, seed=seed, beta=2.0).ask()
+        assert np.array_equal(beta2, first["pso"])
+        de = optimizers.get("de")(bounds, seed=seed).ask()
+        assert not np.array_equal(de, first["pso"])  # its own population, documented
+
+
+def test_paired_comparison_effect_sizes_and_verdicts():
+    rng = np.random.default_rng(0)
+    reference = pd.Series(rng.normal(1000.0, 50.0, 30))
+    better = reference - 30.0 + rng.normal(0.0, 5.0, 30)  # 3 % cheaper on every seed
+    c = stats.paired_comparison(better, reference)
+    assert c.n == 30 and c.p_value < 1e-5 and c.verdict == "better"
+    assert c.median_diff_ci[0] < c.median_diff < c.median_diff_ci[1] < 0 and c.p_better == 1.0
+    same = reference * (1 + rng.uniform(-0.001, 0.001, 30))  # within 0.1 %: practically equivalent
+    assert stats.paired_comparison(same, reference).verdict == "equivalent"
+    assert stats.paired_comparison(reference, reference).p_value == 1.0
+    again = stats.paired_comparison(better, reference)
+    assert again == c  # bootstrap and posterior samples are seeded
+    # pairing by seed: a shuffled index changes nothing
+    shuffled = better.sample(frac=1.0, random_state=1)
+    assert stats.paired_comparison(shuffled, reference) == c
+
+
+def test_the_family_is_holm_corrected_across_modes(tmp_path):
+    assert main(["leaderboard", "--out", str(tmp_path), "--seeds", "6", "--budget", "40", "--optimizers", "pso,random,lmpso",
+                 "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]) == 0
+    board = pd.read_csv(tmp_path / "leaderboard.csv")
+    rows = board[board["controller"] != "lmpso"]
+    assert len(rows) == 2 * len(MODES)
+    expected = stats.holm(dict(enumerate(rows["p_vs_ref"])))
+    assert np.allclose(rows["p_vs_ref_holm"], [expected[i] for i in range(len(rows))])
+    assert (tmp_path / "critical_difference.png").is_file()
