@@ -6,11 +6,10 @@ Optimization" (CAIC 2026). The general leaderboard is in ``report.py``, which ca
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from .plan import SENSITIVITY_BETAS, beta_label
-from .tables import fmt, markdown_table, median_run, ok_runs, p_text, values_cell
+from .tables import fmt, markdown_table, median_run, ok_runs, values_cell
 
 __all__ = ["PAPER_TABLE", "SCHEMES", "claims", "claims_section", "beta_section", "table3_section"]
 
@@ -27,40 +26,17 @@ SCHEMES = {"A": "ziegler_nichols", "B": "empirical_fuzzy", "C": "pso", "D": "ips
 
 
 def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
-    """Sentences saying which of the paper's claims hold here, with the numbers."""
+    """Sentences saying which of the paper's claims hold here, with the numbers (``claims.py``'s rule)."""
+    from .claims import claims_lines
+
     med = nominal.set_index("controller")
     out = []
     if {"pso", "ipso", "lmpso"} <= set(med.index):
         c = {k: med.loc[k, "cost_median"] for k in ("pso", "ipso", "lmpso")}
         order = " < ".join(sorted(c, key=c.get))
-        holds = c["lmpso"] < c["ipso"] < c["pso"]
-        p_i, p_p = med.loc["ipso", "p_vs_ref_holm"], med.loc["pso", "p_vs_ref_holm"]
-        out.append(
-            f"**LMPSO < IPSO < PSO in cost: {'holds' if holds else 'does not hold'} here.** Median nominal cost: "
-            f"PSO {fmt(c['pso'])}, IPSO {fmt(c['ipso'])}, LMPSO {fmt(c['lmpso'])} (order {order}); "
-            f"paired Wilcoxon p of LMPSO vs IPSO {p_text(p_i)}, vs PSO {p_text(p_p)} (Holm over the whole family)."
-        )
-        s = {k: med.loc[k, "settling_time_s_median"] for k in ("pso", "ipso", "lmpso")}
-        vs_ipso = (1 - s["lmpso"] / s["ipso"]) * 100
-        vs_pso = (1 - s["lmpso"] / s["pso"]) * 100
-        holds = vs_ipso >= 35 and vs_pso >= 35
-        out.append(
-            f"**\"About 40 % faster settling\": {'holds' if holds else 'does not hold'} here.** Median settling time: "
-            f"PSO {fmt(s['pso'])} s, IPSO {fmt(s['ipso'])} s, LMPSO {fmt(s['lmpso'])} s: LMPSO settles "
-            f"{_faster(vs_ipso)} than IPSO and {_faster(vs_pso)} than PSO (the paper: 42.5 % and 46.7 % faster)."
-        )
-    betas = {}
-    for beta in SENSITIVITY_BETAS:
-        sel = ok_runs(runs, beta_label(beta), "nominal")
-        if len(sel):
-            betas[str(beta)] = float(np.median(sel["cost"]))
-    if len(betas) == 3:
-        best = min(betas, key=betas.get)
-        out.append(
-            f"**beta = 1.5 is the best Levy index: {'holds' if best == '1.5' else 'does not hold'} here.** Median "
-            f"nominal cost for beta = 1.0 / 1.5 / 2.0: {fmt(betas['1.0'])} / {fmt(betas['1.5'])} / "
-            f"{fmt(betas['2.0'])} (at beta = 2 Mantegna's sigma_u is 0, so that variant never mutates)."
-        )
+        out.append(f"Median nominal cost: PSO {fmt(c['pso'])}, IPSO {fmt(c['ipso'])}, LMPSO {fmt(c['lmpso'])} "
+                   f"(order {order}; the paper's Table 3: LMPSO < IPSO < PSO in ITAE).")
+    out += claims_lines(runs)
     if "lmpso" in med.index:
         best = nominal.iloc[0]
         out.append(f"Best controller by median nominal cost: **{best['controller']}** ({fmt(best['cost_median'])}, "
@@ -101,8 +77,10 @@ def table3_section(runs: pd.DataFrame) -> list[str]:
     md.append("")
     md.append("Different set-ups: the paper's numbers come from its own Simulink model, whose rule base, membership "
               "functions and PID form it does not give; ours from the benchmark definition in `docs/benchmark.md`. "
-              "Our schemes: A = Ziegler-Nichols PID, B = empirical fuzzy, C/D/E = the median run (by nominal cost) of "
-              "PSO, IPSO and LMPSO. Nominal mode.")
+              "The paper reports one run per scheme; our C/D/E are the median runs (by nominal cost) of 30 seeds of "
+              "PSO, IPSO and LMPSO. Our A is the Ziegler-Nichols PID; our B, the \"empirical fuzzy\", is a gain set "
+              "chosen by hand (`DEFAULT_GAINS`, docs/baselines.md), not the paper's, which it does not give. "
+              "Nominal mode.")
     md.append("")
     rows = []
     for letter, (name, over, settle, itae) in PAPER_TABLE.items():
@@ -115,4 +93,20 @@ def table3_section(runs: pd.DataFrame) -> list[str]:
     md.append(markdown_table(["scheme", "paper overshoot %", "paper settling s", "paper ITAE", "ours",
                                "our overshoot %", "our settling s", "our ITAE"], rows))
     md.append("")
+    md += _table3_orders(runs)
     return md
+
+
+def _table3_orders(runs: pd.DataFrame) -> list[str]:
+    """The ITAE order of the schemes, the paper's against ours, and the paper's own arithmetic."""
+    paper_order = " > ".join(sorted(PAPER_TABLE, key=lambda k: -PAPER_TABLE[k][3]))
+    ours = {letter: median_run(runs, c)["itae"] for letter, c in SCHEMES.items()
+            if ((runs["controller"] == c) & (runs["status"] == "ok")).any()}
+    lines = [f"ITAE from worst to best: the paper {paper_order}"]
+    if len(ours) == len(SCHEMES):
+        lines[0] += f"; ours {' > '.join(sorted(ours, key=lambda k: -ours[k]))}"
+    settle = {k: v[2] for k, v in PAPER_TABLE.items()}
+    vs_c, vs_d = (1 - settle["E"] / settle["C"]) * 100, (1 - settle["E"] / settle["D"]) * 100
+    lines[0] += (f". The paper's own Table 3 gives LMPSO's settling time {vs_c:.1f} % shorter than standard PSO's "
+                 f"and {vs_d:.1f} % shorter than IPSO's; its text says 46.7 % and 42.5 %.")
+    return [lines[0], ""]

@@ -323,3 +323,25 @@ def test_the_family_is_holm_corrected_across_modes(tmp_path):
     expected = stats.holm(dict(enumerate(rows["p_vs_ref"])))
     assert np.allclose(rows["p_vs_ref_holm"], [expected[i] for i in range(len(rows))])
     assert (tmp_path / "critical_difference.png").is_file()
+
+
+def _claim_runs(lmpso_settling, ipso_settling):
+    rows = [{"controller": name, "seed": seed, "mode": "nominal", "status": "ok", "kind": "optimizer",
+             "settling_time_s": value, "itae": value, "cost": value}
+            for name, values in (("lmpso", lmpso_settling), ("ipso", ipso_settling)) for seed, value in enumerate(values)]
+    return pd.DataFrame(rows)
+
+
+def test_claims_are_worded_by_one_rule():
+    from leaderboard.claims import Claim, evaluate_claims
+
+    faster = Claim("faster", "settling_time_s", "nominal", "lmpso", "ipso", fraction=0.1)
+    impossible = Claim("far faster", "settling_time_s", "nominal", "lmpso", "ipso", fraction=0.75)
+    base = np.linspace(200.0, 300.0, 20)
+    verdicts = lambda runs: list(evaluate_claims(runs, (faster, impossible))["verdict"])  # noqa: E731
+    assert verdicts(_claim_runs(base * 0.8, base)) == ["holds", "impossible here"]  # 0.25 x 250 s < the 77.5 s floor
+    assert verdicts(_claim_runs(base * 1.2, base)) == ["contradicted", "impossible here"]
+    noise = np.random.default_rng(0).normal(0.0, 1.0, 20)
+    table = evaluate_claims(_claim_runs(base + noise, base), (faster,))
+    assert list(table["verdict"]) == ["not detectable"]
+    assert table["diff_low"].iloc[0] < 0 < table["diff_high"].iloc[0]

@@ -1,0 +1,119 @@
+"""The paper's claims, each tested on the paired runs and worded by one rule.
+
+A claim says that LMPSO (or beta = 1.5) gives a lower value of a metric than a comparator, in a
+mode. It is tested on the seeds both runs share with the two-sided Wilcoxon signed-rank test
+(``stats.paired_comparison``), Holm-corrected over the claims tested here (the declared family),
+and gets one verdict:
+
+* **impossible here**: the claimed value lies beyond the physical floor of the metric (the
+  paper's "42.5 % faster than IPSO" would settle below the settling-time floor);
+* **holds**: significant (Holm p < 0.05), in the claimed direction;
+* **contradicted**: significant, the other way;
+* **not detectable**: not significant; the median paired difference and its 95 % interval say how
+  large an effect the data leave room for.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from thermal_env import physical_floor
+
+from . import stats
+from .plan import beta_label
+from .tables import fmt, p_text
+
+__all__ = ["Claim", "CLAIMS", "evaluate_claims", "claims_lines", "ALPHA"]
+
+ALPHA = 0.05
+
+
+@dataclass(frozen=True)
+class Claim:
+    """``candidate`` has a lower ``metric`` than ``comparator`` in ``mode`` (optionally by ``fraction``)."""
+
+    text: str  # the paper's words
+    metric: str
+    mode: str
+    candidate: str
+    comparator: str
+    fraction: float = 0.0  # the claimed relative reduction (0.425: "42.5 % faster")
+    degradation_from: str = ""  # test metric(mode) - metric(degradation_from) instead of the metric
+
+
+#: The paper's claims that the runs can test (abstract, section 4 and the conclusion).
+CLAIMS = (
+    Claim("an optimal ITAE: lower than IPSO's", "itae", "nominal", "lmpso", "ipso"),
+    Claim("an optimal ITAE: lower than standard PSO's", "itae", "nominal", "lmpso", "pso"),
+    Claim("settling 42.5 % faster than IPSO", "settling_time_s", "nominal", "lmpso", "ipso", 0.425),
+    Claim("settling 46.7 % faster than standard PSO", "settling_time_s", "nominal", "lmpso", "pso", 0.467),
+    Claim("beta = 1.5 beats beta = 1.0 (the sensitivity figure)", "cost", "nominal", "lmpso", beta_label(1.0)),
+    Claim("beta = 1.5 beats beta = 2.0 (the sensitivity figure)", "cost", "nominal", "lmpso", beta_label(2.0)),
+    Claim("under the 20 % load loss, a smaller temperature deviation than IPSO", "peak_deviation", "disturbance",
+          "lmpso", "ipso"),
+    Claim("under the load loss, a faster recovery than IPSO", "recovery_time_s", "disturbance", "lmpso", "ipso"),
+    Claim("under model mismatch (K -10 %, T +25 %), a smaller ITAE degradation than IPSO", "itae", "composite",
+          "lmpso", "ipso", degradation_from="nominal"),
+    Claim("under model mismatch, a lower cost than IPSO", "cost", "composite", "lmpso", "ipso"),
+)
+
+
+def _series(runs: pd.DataFrame, controller: str, claim: Claim) -> pd.Series:
+    ok = runs[(runs["controller"] == controller) & (runs["status"] == "ok")]
+    values = ok[ok["mode"] == claim.mode].set_index("seed")[claim.metric]
+    if claim.degradation_from:
+        values = values - ok[ok["mode"] == claim.degradation_from].set_index("seed")[claim.metric]
+    return values
+
+
+def evaluate_claims(runs: pd.DataFrame, claims: tuple[Claim, ...] = CLAIMS) -> pd.DataFrame:
+    """One row per claim whose controllers have runs: the numbers and the verdict."""
+    rows = []
+    for claim in claims:
+        cand, comp = _series(runs, claim.candidate, claim), _series(runs, claim.comparator, claim)
+        if len(cand) < 2 or len(comp) < 2:
+            continue
+        c = stats.paired_comparison(cand, comp)
+        target = float(np.median(comp)) * (1.0 - claim.fraction) if claim.fraction else np.nan
+        floor = physical_floor(claim.mode).get(claim.metric, np.nan) if claim.fraction else np.nan
+        rows.append({"claim": claim.text, "metric": claim.metric, "mode": claim.mode,
+                     "degradation_from": claim.degradation_from, "candidate": claim.candidate,
+                     "comparator": claim.comparator, "n": c.n, "candidate_median": float(np.median(cand)),
+                     "comparator_median": float(np.median(comp)), "median_diff": c.median_diff,
+                     "diff_low": c.median_diff_ci[0], "diff_high": c.median_diff_ci[1], "p": c.p_value,
+                     "claimed_value": target, "floor": floor})
+    table = pd.DataFrame(rows)
+    if table.empty:
+        return table
+    adjusted = stats.holm(dict(enumerate(table["p"])))
+    table["p_holm"] = [adjusted[i] for i in range(len(table))]
+    table["verdict"] = [_verdict(r) for _, r in table.iterrows()]
+    return table
+
+
+def _verdict(r: pd.Series) -> str:
+    if np.isfinite(r["claimed_value"]) and r["claimed_value"] < r["floor"]:
+        return "impossible here"
+    if np.isfinite(r["p_holm"]) and r["p_holm"] < ALPHA:
+        return "holds" if r["median_diff"] < 0 else "contradicted"
+    return "not detectable"
+
+
+def claims_lines(runs: pd.DataFrame) -> list[str]:
+    """One sentence per tested claim, for leaderboard.md."""
+    table = evaluate_claims(runs)
+    lines = []
+    for _, r in table.iterrows():
+        what = f"{r['metric']} in `{r['mode']}`" + (f" minus in `{r['degradation_from']}`" if r["degradation_from"] else "")
+        numbers = (f"median {what}: {r['candidate']} {fmt(r['candidate_median'])}, {r['comparator']} "
+                   f"{fmt(r['comparator_median'])}; paired difference {fmt(r['median_diff'])} "
+                   f"[95 % CI {fmt(r['diff_low'])}, {fmt(r['diff_high'])}], n = {r['n']}, Wilcoxon p {p_text(r['p'])}, "
+                   f"Holm p {p_text(r['p_holm'])}")
+        if r["verdict"] == "impossible here":
+            numbers += (f"; the claimed value, {fmt(r['claimed_value'])}, is below the physical floor "
+                        f"{fmt(r['floor'])}")
+        lines.append(f"**{r['claim'][0].upper()}{r['claim'][1:]}: {r['verdict']}.** {numbers}.")
+    return lines
