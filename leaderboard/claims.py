@@ -26,7 +26,7 @@ from . import stats
 from .plan import beta_label
 from .tables import fmt, p_text
 
-__all__ = ["Claim", "CLAIMS", "evaluate_claims", "claims_lines", "ALPHA"]
+__all__ = ["Claim", "CLAIMS", "evaluate_claims", "claims_lines", "constriction_line", "ALPHA"]
 
 ALPHA = 0.05
 
@@ -50,8 +50,10 @@ CLAIMS = (
     Claim("an optimal ITAE: lower than standard PSO's", "itae", "nominal", "lmpso", "pso"),
     Claim("settling 42.5 % faster than IPSO", "settling_time_s", "nominal", "lmpso", "ipso", 0.425),
     Claim("settling 46.7 % faster than standard PSO", "settling_time_s", "nominal", "lmpso", "pso", 0.467),
-    Claim("beta = 1.5 beats beta = 1.0 (the sensitivity figure)", "cost", "nominal", "lmpso", beta_label(1.0)),
-    Claim("beta = 1.5 beats beta = 2.0 (the sensitivity figure)", "cost", "nominal", "lmpso", beta_label(2.0)),
+    Claim("beta = 1.5 beats beta = 1.0 (the sensitivity figure; stable steps)", "cost", "nominal", beta_label(1.5),
+          beta_label(1.0)),
+    Claim("beta = 1.5 beats beta = 2.0 (the sensitivity figure; stable steps)", "cost", "nominal", beta_label(1.5),
+          beta_label(2.0)),
     Claim("under the 20 % load loss, a smaller temperature deviation than IPSO", "peak_deviation", "disturbance",
           "lmpso", "ipso"),
     Claim("under the load loss, a faster recovery than IPSO", "recovery_time_s", "disturbance", "lmpso", "ipso"),
@@ -117,3 +119,20 @@ def claims_lines(runs: pd.DataFrame) -> list[str]:
                         f"{fmt(r['floor'])}")
         lines.append(f"**{r['claim'][0].upper()}{r['claim'][1:]}: {r['verdict']}.** {numbers}.")
     return lines
+
+
+def constriction_line(runs: pd.DataFrame) -> list[str]:
+    """Whether a verdict changes with the constriction PSO as the paper's "standard PSO"."""
+    import dataclasses
+
+    if not (runs["controller"] == "pso_constriction").any():
+        return []
+    swapped = tuple(dataclasses.replace(c, comparator="pso_constriction") if c.comparator == "pso" else c for c in CLAIMS)
+    ours, theirs = evaluate_claims(runs), evaluate_claims(runs, swapped)
+    if ours.empty or len(ours) != len(theirs):
+        return []
+    changed = [f"{a['claim']}: {a['verdict']} -> {b['verdict']}" for (_, a), (_, b) in zip(ours.iterrows(), theirs.iterrows(),
+                                                                                           strict=True)
+               if a["verdict"] != b["verdict"]]
+    return [("With the constriction PSO (`pso_constriction`) as the paper's standard PSO instead of the paper's settings, "
+             + ("no verdict changes." if not changed else "these verdicts change: " + "; ".join(changed) + "."))]

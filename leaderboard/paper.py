@@ -27,7 +27,7 @@ SCHEMES = {"A": "ziegler_nichols", "B": "empirical_fuzzy", "C": "pso", "D": "ips
 
 def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
     """Sentences saying which of the paper's claims hold here, with the numbers (``claims.py``'s rule)."""
-    from .claims import claims_lines
+    from .claims import claims_lines, constriction_line
 
     med = nominal.set_index("controller")
     out = []
@@ -37,6 +37,7 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
         out.append(f"Median nominal cost: PSO {fmt(c['pso'])}, IPSO {fmt(c['ipso'])}, LMPSO {fmt(c['lmpso'])} "
                    f"(order {order}; the paper's Table 3: LMPSO < IPSO < PSO in ITAE).")
     out += claims_lines(runs)
+    out += constriction_line(runs)
     if "lmpso" in med.index:
         best = nominal.iloc[0]
         out.append(f"Best controller by median nominal cost: **{best['controller']}** ({fmt(best['cost_median'])}, "
@@ -58,14 +59,18 @@ def beta_section(runs: pd.DataFrame) -> list[str]:
     md = []
     md.append("## LMPSO's Levy index (the paper's sensitivity figure)")
     md.append("")
+    md.append("LMPSO with exact symmetric stable Levy steps (`steps=\"stable\"`, Chambers-Mallows-Stuck) at each "
+              "index, on the same seeds: Mantegna's generator, the paper's and LMPSO's default, gives no step at all "
+              "at beta = 2. The main `lmpso` (Mantegna, beta = 1.5) for comparison.")
+    md.append("")
     rows = []
-    for beta in SENSITIVITY_BETAS:
-        group = ok_runs(runs, beta_label(beta), "nominal")
+    for label, beta, steps in [(beta_label(b), str(b), "stable") for b in SENSITIVITY_BETAS] + [("lmpso", "1.5", "Mantegna")]:
+        group = ok_runs(runs, label, "nominal")
         if len(group):
-            rows.append([str(beta), str(len(group)), values_cell(group["cost"].to_numpy()),
+            rows.append([beta, steps, str(len(group)), values_cell(group["cost"].to_numpy()),
                          values_cell(group["settling_time_s"].to_numpy())])
     if rows:
-        md.append(markdown_table(["beta", "n", "nominal cost", "settling time s"], rows))
+        md.append(markdown_table(["beta", "steps", "n", "nominal cost", "settling time s"], rows))
         md.append("")
     return md
 

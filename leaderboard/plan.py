@@ -9,20 +9,21 @@ from .runner import OBJECTIVES, RunSpec
 
 __all__ = ["build_specs", "BETAS", "SENSITIVITY_BETAS", "beta_label", "is_beta_variant"]
 
-#: The Levy indices of the paper's sensitivity figure; 1.5 is LMPSO's default (its main run).
+#: The Levy indices of the paper's sensitivity figure. Each runs LMPSO with exact stable steps
+#: (``steps="stable"``): Mantegna's generator, LMPSO's default, gives no step at all at beta = 2.
 SENSITIVITY_BETAS = (1.0, 1.5, 2.0)
-#: The indices that need runs of their own.
-BETAS = (1.0, 2.0)
+#: The indices that need runs of their own (all three: the main LMPSO uses Mantegna's steps).
+BETAS = SENSITIVITY_BETAS
 
 
 def beta_label(beta: float) -> str:
-    """The controller label of LMPSO with Levy index ``beta`` (1.5 is plain ``lmpso``)."""
-    return "lmpso" if beta == 1.5 else f"lmpso[beta={beta}]"
+    """The controller label of the sensitivity run of LMPSO with Levy index ``beta``."""
+    return f"lmpso[stable,beta={beta}]"
 
 
 def is_beta_variant(label: str) -> bool:
     """Whether ``label`` names a run of the beta sensitivity, not of the main experiment."""
-    return label.startswith("lmpso[beta=")
+    return label.startswith("lmpso[")
 
 
 def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
@@ -37,7 +38,8 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
         raise ValueError(f"unknown optimisers {unknown}; available: {optimizers.available()}")
     specs = [RunSpec("optimizer", name, name, seed, budget, objective) for name in names for seed in seeds]
     if include_beta and "lmpso" in names:
-        specs += [RunSpec("optimizer", "lmpso", beta_label(beta), seed, budget, objective, (("beta", beta),))
+        specs += [RunSpec("optimizer", "lmpso", beta_label(beta), seed, budget, objective,
+                          (("beta", beta), ("steps", "stable")))
                   for beta in BETAS for seed in seeds]
     if include_baselines:
         specs += [RunSpec("baseline", name, name) for name in baseline_names()]

@@ -28,7 +28,10 @@ restarts): every particle but the one holding the global best jumps
 
     x_i \leftarrow x_i + \alpha\, s \odot (u - l), \qquad s \sim \text{Levy}(\beta)\ \text{(Mantegna)},
 
-with alpha = 0.01 (the paper; the value comes from Yang & Deb's cuckoo search). The step
+with alpha = 0.01 (the paper; the value comes from Yang & Deb's cuckoo search). ``steps``
+chooses the generator: ``"mantegna"`` (the paper's, the default) or ``"stable"``, exact
+symmetric stable draws for every beta in (0, 2] (:mod:`optimizers.levy`), which the
+leaderboard's beta sensitivity uses: Mantegna's steps vanish at beta = 2. The step
 scales with the box (u - l) rather than with (x_i - g) as in cuckoo search, because at
 stagnation the swarm has collapsed onto g and steps proportional to (x_i - g) vanish exactly
 when they are needed. Velocities are kept.
@@ -44,7 +47,7 @@ import numpy as np
 
 from .base import positive_int
 from .ipso import IPSO
-from .levy import levy_steps
+from .levy import STEP_GENERATORS
 
 
 def reflect(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -62,7 +65,8 @@ class LMPSO(IPSO):
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, w_max: float = 0.9,
                  w_min: float = 0.4, c1: float = 2.0, c2: float = 2.0, beta: float = 1.5, alpha: float = 0.01,
-                 elite_fraction: float = 0.1, stagnation_iters: int = 3, v_max_fraction: float = 0.2) -> None:
+                 elite_fraction: float = 0.1, stagnation_iters: int = 3, v_max_fraction: float = 0.2,
+                 steps: str = "mantegna") -> None:
         super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter, w_max=w_max, w_min=w_min, c1=c1, c2=c2,
                          v_max_fraction=v_max_fraction)
         if not (0.0 < beta <= 2.0):
@@ -71,6 +75,9 @@ class LMPSO(IPSO):
             raise ValueError(f"alpha must be a finite number > 0, got {alpha!r}")
         if not (0.0 < elite_fraction <= 1.0):
             raise ValueError(f"elite_fraction must be in (0, 1], got {elite_fraction!r}")
+        if steps not in STEP_GENERATORS:
+            raise ValueError(f"steps must be one of {tuple(STEP_GENERATORS)}, got {steps!r}")
+        self.steps = steps
         self.stagnation_iters = positive_int("stagnation_iters", stagnation_iters)
         self.beta, self.alpha = float(beta), float(alpha)
         self.elite_size = max(1, int(round(elite_fraction * popsize)))
@@ -96,7 +103,7 @@ class LMPSO(IPSO):
         self._velocity_step(self.inertia(), self.c1, self.c2, social)
 
     def _levy_mutation(self) -> None:
-        steps = self.alpha * levy_steps(self.rng, self.beta, (self.popsize, self.dim)) * self.width
+        steps = self.alpha * STEP_GENERATORS[self.steps](self.rng, self.beta, (self.popsize, self.dim)) * self.width
         steps[int(np.argmin(self.p_f))] = 0.0  # the holder of the global best stays
         self.x = reflect(self.x + steps, self.lower, self.upper)
         self.levy_triggers.append(self.nit)

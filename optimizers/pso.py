@@ -1,17 +1,23 @@
-r"""Standard PSO: global best with Clerc-Kennedy constriction.
+r"""Standard PSO, global best: the paper's settings (``pso``) and Clerc-Kennedy constriction
+(``pso_constriction``).
 
 .. math::
 
-    v \leftarrow \chi\,[v + \varphi_1 r_1 (p - x) + \varphi_2 r_2 (g - x)],\qquad x \leftarrow x + v
+    v \leftarrow w\,v + c_1 r_1 (p - x) + c_2 r_2 (g - x),\qquad x \leftarrow x + v
 
-with :math:`\varphi_1 = \varphi_2 = 2.05`, :math:`\chi = 2 / |2 - \varphi - \sqrt{\varphi^2 - 4\varphi}|
-= 0.72984` (:math:`\varphi = 4.1`), written in inertia form as w = 0.7298, c1 = c2 = 1.49618.
+* ``pso``: the paper's Table 2 gives c1 = c2 = 2.0 for every swarm "to ensure a fair
+  comparison"; its standard PSO has a constant inertia that it does not state. We take
+  w = 0.65, the time average of the inertia schedule the same table gives IPSO (0.9 -> 0.4), so
+  that standard PSO and IPSO differ in the schedule alone, not in the mean inertia. With c1 + c2
+  = 4 the swarm is not order-2 stable on its own (Poli 2009 needs c1 + c2 < 24 (1 - w^2) / (7 - 5w)
+  = 3.97 here); the velocity clamp (0.2 of the range, as Shi & Eberhart 1998 use one) keeps it in
+  hand, as it does IPSO's early moves.
+* ``pso_constriction``: :math:`\varphi_1 = \varphi_2 = 2.05`, :math:`\chi = 2 / |2 - \varphi -
+  \sqrt{\varphi^2 - 4\varphi}| = 0.72984`, in inertia form w = 0.7298, c1 = c2 = 1.49618
+  (M. Clerc and J. Kennedy, IEEE TEC 6(1), 2002; Bratton & Kennedy, "Defining a standard for
+  particle swarm optimization", IEEE SIS 2007): the "standard PSO" most often used as a
+  baseline, and a stronger one than the paper's.
 
-Source: M. Clerc and J. Kennedy, "The particle swarm - explosion, stability, and convergence
-in a multidimensional complex space", IEEE TEC 6(1), 2002; the inertia-form coefficients are
-those of Bratton & Kennedy, "Defining a standard for particle swarm optimization", IEEE SIS
-2007, the definition of "standard PSO" most often used as a baseline. We choose it because the
-paper does not say which standard it used, and this is the one a reader would check against.
 Conventions shared with IPSO and LMPSO (initialisation, v_max, walls): :mod:`optimizers.swarm`.
 """
 
@@ -21,14 +27,23 @@ from .swarm import SwarmOptimizer
 
 
 class PSO(SwarmOptimizer):
-    """Global-best PSO with Clerc-Kennedy constriction (w = 0.7298, c1 = c2 = 1.49618)."""
+    """Global-best PSO with the paper's settings: constant inertia w = 0.65, c1 = c2 = 2.0."""
 
     name = "pso"
+    defaults = {"w": 0.65, "c1": 2.0, "c2": 2.0}
 
-    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, w: float = 0.7298,
-                 c1: float = 1.49618, c2: float = 1.49618, v_max_fraction: float = 0.2) -> None:
+    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, w: float | None = None,
+                 c1: float | None = None, c2: float | None = None, v_max_fraction: float = 0.2) -> None:
         super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter, v_max_fraction=v_max_fraction)
-        self.w, self.c1, self.c2 = float(w), float(c1), float(c2)
+        given = {"w": w, "c1": c1, "c2": c2}
+        self.w, self.c1, self.c2 = (float(self.defaults[k] if given[k] is None else given[k]) for k in ("w", "c1", "c2"))
 
     def _move(self) -> None:
         self._velocity_step(self.w, self.c1, self.c2, self.g)
+
+
+class ConstrictionPSO(PSO):
+    """Global-best PSO with Clerc-Kennedy constriction (w = 0.7298, c1 = c2 = 1.49618)."""
+
+    name = "pso_constriction"
+    defaults = {"w": 0.7298, "c1": 1.49618, "c2": 1.49618}

@@ -14,7 +14,7 @@
   algorithms that NGOpt selects for budgets below about 600 in 8-D fail inside nevergrad
   (``float()`` of a 1-element array); at the benchmark's budget of 600 it selects NGOpt16, which works.
 * ``pyswarms`` (extra, if pyswarms is installed): pyswarms' ``GlobalBestPSO`` with the same
-  constriction coefficients as our ``pso`` (w = 0.7298, c1 = c2 = 1.49618), its default
+  constriction coefficients as our ``pso_constriction`` (w = 0.7298, c1 = c2 = 1.49618), its default
   periodic bound handling and no velocity clamp: an independent implementation to check ours.
 """
 

@@ -22,14 +22,15 @@ from importlib.metadata import entry_points
 from .base import Optimizer
 from .ipso import IPSO
 from .lmpso import LMPSO
-from .pso import PSO
+from .pso import PSO, ConstrictionPSO
 from .references import CMAES, DifferentialEvolution, NGOpt, PySwarmsGlobalBest, RandomSearch
 
 __all__ = ["ENTRY_POINT_GROUP", "available", "get", "register"]
 
 ENTRY_POINT_GROUP = "thermal_fopdt_bench.optimizers"
 
-_BUILTIN: dict[str, type[Optimizer]] = {cls.name: cls for cls in (PSO, IPSO, LMPSO, RandomSearch, CMAES, DifferentialEvolution)}
+_BUILTIN: dict[str, type[Optimizer]] = {cls.name: cls for cls in (PSO, IPSO, LMPSO, ConstrictionPSO, RandomSearch, CMAES,
+                                                                   DifferentialEvolution)}
 #: Extras that register only when their library is installed: name -> (class, module to look for).
 _EXTRAS: dict[str, tuple[type[Optimizer], str]] = {"ngopt": (NGOpt, "nevergrad"), "pyswarms": (PySwarmsGlobalBest, "pyswarms")}
 _REGISTERED: dict[str, type[Optimizer]] = {}

@@ -13,6 +13,7 @@ from .functions import BOX_8D, rosenbrock, sphere
 # name: (sphere tolerance with 2 000 evaluations, Rosenbrock tolerance with 4 000)
 TOLERANCES = {
     "pso": (1e-3, 10.0),
+    "pso_constriction": (1e-3, 10.0),
     "ipso": (1e-3, 10.0),
     "lmpso": (0.5, 30.0),
     "random": (25.0, 3000.0),

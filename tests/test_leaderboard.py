@@ -36,9 +36,10 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     assert "wall_time_s" not in runs.columns  # timing is in timing.json: committed files do not change on a rerun
     assert json.loads((out / "timing.json").read_text())["runs"] == len(runs) // len(MODES)
     controllers = set(runs["controller"])
-    assert {"pso", "lmpso", "lmpso[beta=1.0]", "lmpso[beta=2.0]", "ziegler_nichols", "cohen_coon", "simc", "amigo",
+    assert {"pso", "lmpso", "lmpso[stable,beta=1.0]", "lmpso[stable,beta=1.5]", "lmpso[stable,beta=2.0]",
+            "ziegler_nichols", "cohen_coon", "simc", "amigo",
             "itae_setpoint", "empirical_fuzzy", "ppo_gains", "ppo_heater"} == controllers
-    assert len(runs) == (4 * 2 + 6 + 2) * len(MODES)
+    assert len(runs) == (5 * 2 + 6 + 2) * len(MODES)
     assert (runs["status"] == "ok").all()
     assert runs.loc[runs["kind"] == "optimizer", "budget"].eq(40).all()
     board = pd.read_csv(out / "leaderboard.csv")
@@ -77,11 +78,11 @@ def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(
     monkeypatch.setattr(runner, "execute_run", interrupted)
     out = tmp_path / "resumed"
     assert main(["leaderboard", "--out", str(out), *args]) == 130
-    assert f"interrupted: 2 of 8 runs saved in {out / 'store'}; rerun the same command to resume" in capsys.readouterr().err
+    assert f"interrupted: 2 of 10 runs saved in {out / 'store'}; rerun the same command to resume" in capsys.readouterr().err
     assert len(list((out / "store").glob("*.json"))) == 2
     calls.clear()
     assert main(["leaderboard", "--out", str(out), *args]) == 0
-    assert len(calls) == 8 - 2  # the two stored runs were not run again
+    assert len(calls) == 10 - 2  # the two stored runs were not run again
     assert written_files(out) == written_files(reference)
     first = written_files(reference)
     assert main(["leaderboard", "--out", str(reference), *args]) == 0  # a full rerun is served from the store

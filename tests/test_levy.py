@@ -33,3 +33,29 @@ def test_tail_is_heavy():
 def test_bad_beta():
     with pytest.raises(ValueError, match=r"beta must be in \(0, 2\]"):
         mantegna_sigma(2.5)
+
+
+def test_stable_steps_are_the_stable_law_and_differ_from_mantegna_in_the_body():
+    from scipy import stats as scipy_stats
+
+    from optimizers.levy import levy_steps, stable_steps
+
+    rng = np.random.default_rng(0)
+    gaussian = stable_steps(rng, 2.0, 50_000)  # S(2, 0, 1) is N(0, 2): Gaussian steps where Mantegna gives none
+    assert abs(gaussian.std() - np.sqrt(2.0)) < 0.02
+    cauchy = stable_steps(rng, 1.0, 50_000)
+    assert scipy_stats.kstest(cauchy, "cauchy").pvalue > 0.01
+    exact, mantegna = np.abs(stable_steps(rng, 1.5, 100_000)), np.abs(levy_steps(rng, 1.5, 100_000))
+    assert abs(np.median(exact) - 0.97) < 0.02 and abs(np.median(mantegna) - 0.63) < 0.02  # the bodies differ
+    assert abs(np.quantile(exact, 0.99) / np.quantile(mantegna, 0.99) - 1.0) < 0.1  # the tails agree
+    assert np.abs(levy_steps(rng, 2.0, 100)).max() < 1e-6  # Mantegna's degenerate beta = 2: sin(pi) in floats
+
+
+def test_lmpso_steps_option():
+    import optimizers
+
+    from .functions import BOX_8D
+
+    with pytest.raises(ValueError, match="steps must be one of"):
+        optimizers.get("lmpso")(BOX_8D, steps="gauss")
+    assert optimizers.get("lmpso")(BOX_8D, steps="stable", beta=2.0).steps == "stable"
