@@ -97,9 +97,13 @@ def paired_comparison(candidate: pd.Series, reference: pd.Series, seed: int = 0)
         return PairedComparison(n, np.nan, np.nan, nan2, np.nan, nan2, (np.nan,) * 3, "undecided")
     d = a - b
     p_value = 1.0 if not np.any(d) else float(stats.wilcoxon(a, b, zero_method="wilcox").pvalue)
-    rope = ROPE_FRACTION * float(np.median(b))
-    worse, within, better = SignedRankTest.probs(a, b, rope=rope, nsamples=_POSTERIOR_SAMPLES, random_state=seed)
-    posterior = (float(worse), float(within), float(better))
+    # 1 % of the reference's typical size (a metric such as a degradation may be negative)
+    rope = ROPE_FRACTION * abs(float(np.median(b)))
+    if rope > 0:
+        worse, within, better = SignedRankTest.probs(a, b, rope=rope, nsamples=_POSTERIOR_SAMPLES, random_state=seed)
+        posterior = (float(worse), float(within), float(better))
+    else:  # a reference of median 0 gives no scale for practical equivalence
+        posterior = (np.nan, np.nan, np.nan)
     verdict = next((name for name, prob in zip(("worse", "equivalent", "better"), posterior, strict=True)
                     if prob >= POSTERIOR_THRESHOLD), "undecided")
     return PairedComparison(n, p_value, float(np.median(d)), _bootstrap_ci(d, np.median, seed),

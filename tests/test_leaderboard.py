@@ -346,3 +346,13 @@ def test_claims_are_worded_by_one_rule():
     table = evaluate_claims(_claim_runs(base + noise, base), (faster,))
     assert list(table["verdict"]) == ["not detectable"]
     assert table["diff_low"].iloc[0] < 0 < table["diff_high"].iloc[0]
+
+
+def test_paired_comparison_of_signed_metrics():
+    # an ITAE degradation (composite minus nominal) may be negative; a zero reference has no ROPE
+    rng = np.random.default_rng(3)
+    reference = pd.Series(rng.normal(-500.0, 100.0, 12))
+    c = stats.paired_comparison(reference - 50.0, reference)
+    assert c.verdict == "better" and c.p_value < 0.01
+    zero = stats.paired_comparison(pd.Series(rng.normal(0.0, 1.0, 12)), pd.Series(np.zeros(12)))
+    assert zero.verdict == "undecided" and np.isnan(zero.posterior[1])
