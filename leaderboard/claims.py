@@ -1,13 +1,15 @@
 """The paper's claims, each tested on the paired runs and worded by one rule.
 
 A claim says that LMPSO (or beta = 1.5) gives a lower value of a metric than a comparator, in a
-mode. It is tested on the seeds both runs share with the two-sided Wilcoxon signed-rank test
+mode (or a higher one: the convergence claims, on ``runs_table``'s convergence measures). It is
+tested on the seeds both runs share with the two-sided Wilcoxon signed-rank test
 (``stats.paired_comparison``), Holm-corrected over the claims tested here (the declared family),
 and gets one verdict:
 
 * **impossible here**: the claimed value lies beyond the physical floor of the metric (the
   paper's "42.5 % faster than IPSO" would settle below the settling-time floor);
-* **holds**: significant (Holm p < 0.05), in the claimed direction;
+* **holds**: significant (Holm p < 0.05), in the claimed direction (lower, or for the two
+  convergence claims higher);
 * **contradicted**: significant, the other way;
 * **not detectable**: not significant; the median paired difference and its 95 % interval say how
   large an effect the data leave room for.
@@ -42,6 +44,7 @@ class Claim:
     comparator: str
     fraction: float = 0.0  # the claimed relative reduction (0.425: "42.5 % faster")
     degradation_from: str = ""  # test metric(mode) - metric(degradation_from) instead of the metric
+    higher: bool = False  # the claim is that the candidate's value is higher
 
 
 #: The paper's claims that the runs can test (abstract, section 4 and the conclusion).
@@ -60,6 +63,10 @@ CLAIMS = (
     Claim("under model mismatch (K -10 %, T +25 %), a smaller ITAE degradation than IPSO", "itae", "composite",
           "lmpso", "ipso", degradation_from="nominal"),
     Claim("under model mismatch, a lower cost than IPSO", "cost", "composite", "lmpso", "ipso"),
+    Claim("Levy jumps escape a stall (3 batches without a new best) more often than IPSO's ordinary moves",
+          "stall_escape_rate", "nominal", "lmpso", "ipso", higher=True),
+    Claim("LMPSO resolves standard PSO's premature convergence: its last new best comes later",
+          "last_improvement_eval", "nominal", "lmpso", "pso", higher=True),
 )
 
 
@@ -83,10 +90,10 @@ def evaluate_claims(runs: pd.DataFrame, claims: tuple[Claim, ...] = CLAIMS) -> p
         floor = physical_floor(claim.mode).get(claim.metric, np.nan) if claim.fraction else np.nan
         rows.append({"claim": claim.text, "metric": claim.metric, "mode": claim.mode,
                      "degradation_from": claim.degradation_from, "candidate": claim.candidate,
-                     "comparator": claim.comparator, "n": c.n, "candidate_median": float(np.median(cand)),
-                     "comparator_median": float(np.median(comp)), "median_diff": c.median_diff,
+                     "comparator": claim.comparator, "n": c.n, "candidate_median": float(np.nanmedian(cand)),
+                     "comparator_median": float(np.nanmedian(comp)), "median_diff": c.median_diff,
                      "diff_low": c.median_diff_ci[0], "diff_high": c.median_diff_ci[1], "p": c.p_value,
-                     "claimed_value": target, "floor": floor})
+                     "claimed_value": target, "floor": floor, "higher": claim.higher})
     table = pd.DataFrame(rows)
     if table.empty:
         return table
@@ -100,7 +107,7 @@ def _verdict(r: pd.Series) -> str:
     if np.isfinite(r["claimed_value"]) and r["claimed_value"] < r["floor"]:
         return "impossible here"
     if np.isfinite(r["p_holm"]) and r["p_holm"] < ALPHA:
-        return "holds" if r["median_diff"] < 0 else "contradicted"
+        return "holds" if (r["median_diff"] > 0) == bool(r["higher"]) else "contradicted"
     return "not detectable"
 
 

@@ -137,7 +137,7 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
         result = opt.minimize(objective_function(spec.objective, workers), spec.budget)
         gains = result.x
         metrics = {mode: evaluate(gains, mode) for mode in MODES}
-        return {"gains": gains.tolist(), "metrics": metrics, "history": result.history.tolist(),
+        return {"gains": gains.tolist(), "metrics": metrics, "history": result.history.tolist(), "popsize": opt.popsize,
                 "info": _json_ready(result.info)}
     if spec.kind == "baseline":
         import baselines

@@ -29,7 +29,10 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["summarise", "holm", "friedman", "paired_comparison", "PairedComparison", "ROPE_FRACTION",
-           "POSTERIOR_THRESHOLD", "nemenyi"]
+           "POSTERIOR_THRESHOLD", "nemenyi", "convergence_measures", "STALL_BATCHES"]
+
+#: Batches without improvement that make a stall (LMPSO's default ``stagnation_iters``).
+STALL_BATCHES = 3
 
 #: The region of practical equivalence: differences within 1 % of the reference's median cost.
 ROPE_FRACTION = 0.01
@@ -138,3 +141,26 @@ def friedman(table: pd.DataFrame) -> tuple[float, float, pd.Series]:
         return np.nan, np.nan, ranks
     statistic, p_value = stats.friedmanchisquare(*[table[c].to_numpy() for c in table.columns])
     return float(statistic), float(p_value), ranks
+
+
+def convergence_measures(history, popsize: int) -> tuple[float, float]:
+    """(evaluation of the last improvement, share of stalls followed by an improvement) of a run.
+
+    ``history`` is the best-so-far cost per evaluation. A stall is a batch that follows
+    ``STALL_BATCHES`` batches without improvement, counted after the previous stall as LMPSO
+    counts them: for LMPSO the stalls are exactly its Levy triggers (a test checks it); for the
+    other swarms, the same moments with an ordinary move. NaN when a run never stalls.
+    """
+    best = np.asarray(history, dtype=float)
+    drops = np.flatnonzero(np.diff(best) < 0)
+    last = float(drops[-1] + 2) if drops.size else 1.0  # 1-based evaluation of the last new best
+    ends = best[popsize - 1::popsize]  # best after each batch
+    flat, stalls, escapes, previous = 0, 0, 0, np.inf
+    for end in ends:  # LMPSO's own count: reset at a stall, then the batch's result counts
+        if flat >= STALL_BATCHES:
+            stalls += 1
+            escapes += end < previous
+            flat = 0
+        flat = 0 if end < previous else flat + 1
+        previous = end
+    return last, (escapes / stalls if stalls else np.nan)

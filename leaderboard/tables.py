@@ -22,6 +22,10 @@ TABLE_METRICS = ("cost", "itae", "settling_time_s", "overshoot_pct")
 def runs_table(records: list[dict]) -> pd.DataFrame:
     """One row per (controller, seed, mode): every metric, the gain set, budget, versions, status.
 
+    Optimiser runs also get two measures of their convergence on the objective (the same in
+    every mode's row): the evaluation of the last new best, and the share of stalls followed by
+    an improvement (``stats.convergence_measures``).
+
     No wall time: the table is a function of the results alone (they are in the run store).
     ``config_hash`` identifies the run by its spec (``store.spec_hash``), not by its run key,
     which also changes with the code.
@@ -34,7 +38,10 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
             "objective": spec["objective"], "budget": spec["budget"], "status": rec["status"], "error": rec["error"],
         }
         gains = rec.get("gains") or [math.nan] * 8
+        last, escape = (stats.convergence_measures(rec["history"], rec["popsize"]) if rec.get("history") and "popsize" in rec
+                        else (math.nan, math.nan))
         tail = {**{f"gain_{n}": g for n, g in zip(GAIN_NAMES, gains, strict=True)},
+                "last_improvement_eval": last, "stall_escape_rate": escape,
                 "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
                 "config_hash": spec_hash(spec)}
         for mode in MODES:

@@ -356,3 +356,19 @@ def test_paired_comparison_of_signed_metrics():
     assert c.verdict == "better" and c.p_value < 0.01
     zero = stats.paired_comparison(pd.Series(rng.normal(0.0, 1.0, 12)), pd.Series(np.zeros(12)))
     assert zero.verdict == "undecided" and np.isnan(zero.posterior[1])
+
+
+def test_stalls_are_lmpsos_levy_triggers():
+    from thermal_env import evaluate_batch
+
+    for seed in range(4):
+        opt = optimizers.get("lmpso")(thermal_env.GainSet.bounds(), seed=seed)
+        result = opt.minimize(lambda X: evaluate_batch(X, workers=1)["cost"], 600)
+        ends = result.history[opt.popsize - 1::opt.popsize]
+        last, escape = stats.convergence_measures(result.history, opt.popsize)
+        triggers = result.info["levy_triggers"]
+        if triggers:
+            assert escape == np.mean([ends[t] < ends[t - 1] for t in triggers])
+        else:
+            assert np.isnan(escape)
+        assert result.history[int(last) - 1] == result.fun and result.history[int(last) - 2] > result.fun
