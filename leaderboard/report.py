@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from thermal_env import MODES, physical_floor
+from thermal_env import MODES, as_scenario, physical_floor
 
 from . import paper, plots, stats
 from .plan import SENSITIVITY_BETAS, beta_label, is_beta_variant
@@ -142,6 +142,10 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
         floor_text += f", peak-deviation reference {floor['peak_deviation']:.3f} degC (from steady state)"
     md = [f"## Mode `{mode}`", "", f"Physical floors (no controller can beat them): {floor_text}.", ""]
     disturbance = "peak_deviation" in floor
+    if disturbance:
+        md += [f"Settling time and overshoot are the set-point step's, over the step segment t < "
+               f"{as_scenario(mode).load_time_s:g} s before the load step (SPEC section 5); the load step's own "
+               "response is in the peak-deviation and recovery columns.", ""]
     reference = table["reference"].iloc[0] if len(table) else "lmpso"
     headers = ["rank", "controller", "kind", "n", "cost", "ITAE", "settling time s", "overshoot %"]
     if disturbance:
