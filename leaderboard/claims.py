@@ -90,8 +90,8 @@ def evaluate_claims(runs: pd.DataFrame, claims: tuple[Claim, ...] = CLAIMS) -> p
         floor = physical_floor(claim.mode).get(claim.metric, np.nan) if claim.fraction else np.nan
         rows.append({"claim": claim.text, "metric": claim.metric, "mode": claim.mode,
                      "degradation_from": claim.degradation_from, "candidate": claim.candidate,
-                     "comparator": claim.comparator, "n": c.n, "candidate_median": float(np.nanmedian(cand)),
-                     "comparator_median": float(np.nanmedian(comp)), "median_diff": c.median_diff,
+                     "comparator": claim.comparator, "n": c.n, "candidate_median": float(cand.median()),
+                     "comparator_median": float(comp.median()), "median_diff": c.median_diff,
                      "diff_low": c.median_diff_ci[0], "diff_high": c.median_diff_ci[1], "p": c.p_value,
                      "claimed_value": target, "floor": floor, "higher": claim.higher})
     table = pd.DataFrame(rows)
