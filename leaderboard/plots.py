@@ -15,7 +15,24 @@ from thermal_env import simulate
 from thermal_env.floors import full_heat_response
 from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C
 
-__all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference"]
+__all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
+           "display_name", "DISPLAY_NAMES"]
+
+#: How the figures name the controllers.
+DISPLAY_NAMES = {
+    "pso": "PSO (paper's settings)", "pso_constriction": "PSO (constriction)", "ipso": "IPSO", "lmpso": "LMPSO",
+    "random": "random search", "cmaes": "CMA-ES", "de": "DE", "ngopt": "NGOpt", "pyswarms": "pyswarms PSO",
+    "ziegler_nichols": "Ziegler-Nichols PID", "cohen_coon": "Cohen-Coon PID", "simc": "SIMC PI", "amigo": "AMIGO PID",
+    "itae_setpoint": "ITAE-rule PID", "empirical_fuzzy": "empirical fuzzy PID", "ppo_gains": "PPO (gains)",
+    "ppo_heater": "PPO (heater)",
+}
+_COST_LABEL = "cost J = ITAE + 1e-3 ISU"
+_HEATER_LABEL = "heater command u (heater units, 0-200)"
+
+
+def display_name(controller: str) -> str:
+    """``controller``'s name in the figures (the label itself for unknown ones)."""
+    return DISPLAY_NAMES.get(controller, controller)
 
 
 def _figure(*grid, figsize, **kwargs):
@@ -34,37 +51,43 @@ def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> N
     for i, (label, runs) in enumerate(sorted(histories.items())):
         evals = np.arange(1, runs.shape[1] + 1)
         q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
-        ax.plot(evals, med, color=f"C{i}", label=f"{label} (n={runs.shape[0]})", lw=2 if label == "lmpso" else 1.2)
-        ax.fill_between(evals, q1, q3, color=f"C{i}", alpha=0.15)
+        ax.plot(evals, med, color=f"C{i % 10}", label=f"{display_name(label)} (n={runs.shape[0]})",
+                lw=2 if label == "lmpso" else 1.2, ls="-" if i < 10 else "--")
+        ax.fill_between(evals, q1, q3, color=f"C{i % 10}", alpha=0.15)
     ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
     ax.set_yscale("log")
     ax.set_xlabel("objective evaluations")
-    ax.set_ylabel("best-so-far cost J (nominal)")
+    ax.set_ylabel(f"best-so-far nominal {_COST_LABEL}", fontsize=8)
     ax.set_title("Convergence: median and interquartile range over seeds")
     ax.legend(fontsize=8, ncol=2)
     _save(fig, path)
 
 
 def responses(schemes: dict[str, np.ndarray], mode: str, path: Path, title: str) -> None:
-    """Temperature and heater of each scheme's gain set in ``mode``; the full-heat bound dotted."""
+    """Temperature and heater of each gain set in ``mode``, on the transient; the full-heat bound dotted."""
     fig, (top, bottom) = _figure(2, 1, figsize=(7.5, 5.5), sharex=True, height_ratios=(2, 1))
     for i, (label, gains) in enumerate(schemes.items()):
         traj = simulate(gains, mode)
-        top.plot(traj.t, traj.y, color=f"C{i}", label=label, lw=1.3)
-        bottom.plot(traj.t, traj.u, color=f"C{i}", lw=0.9)
+        style = "-" if i < 10 else "--"
+        top.plot(traj.t, traj.y, style, color=f"C{i % 10}", label=label, lw=1.3)
+        bottom.plot(traj.t, traj.u, style, color=f"C{i % 10}", lw=0.9)
     if mode != "disturbance":
         full = full_heat_response(mode)
         top.plot(traj.t, np.minimum(full, SETPOINT_C), "k:", lw=1, label="fastest possible (full heat)")
+        top.set_xlim(0, 300)  # the transient: every scheme is in the band well before 300 s
     else:
-        top.axvline(DISTURBANCE_TIME_S, color="0.5", ls="--", lw=0.8)
+        for ax in (top, bottom):
+            ax.axvline(DISTURBANCE_TIME_S, color="0.5", ls="--", lw=0.8)
+        top.annotate("20 % load loss", (DISTURBANCE_TIME_S, SETPOINT_C + 9), xytext=(6, 0), textcoords="offset points",
+                     fontsize=8, color="0.3")
         top.set_ylim(SETPOINT_C - 12, SETPOINT_C + 12)
         top.set_xlim(300, 1000)
     top.axhline(SETPOINT_C, color="0.5", lw=0.8)
     top.axhspan(0.98 * SETPOINT_C, 1.02 * SETPOINT_C, color="0.85", alpha=0.5, label="2 % band")
     top.set_ylabel("temperature rise y (degC)")
     top.set_title(title)
-    top.legend(fontsize=8, loc="lower right")
-    bottom.set_ylabel("heater u")
+    top.legend(fontsize=7, loc="lower right")
+    bottom.set_ylabel(_HEATER_LABEL, fontsize=8)
     bottom.set_xlabel("time (s)")
     _save(fig, path)
 
@@ -74,24 +97,51 @@ def beta_sensitivity(costs: dict[str, np.ndarray], path: Path) -> None:
     fig, ax = _figure(figsize=(5.5, 4))
     labels = list(costs)
     ax.boxplot([costs[k] for k in labels], tick_labels=labels, showmeans=True)
-    ax.set_ylabel("final cost J (nominal)")
-    ax.set_title("LMPSO: sensitivity to the Levy index beta")
+    ax.set_ylabel(f"final nominal {_COST_LABEL}", fontsize=8)
+    ax.set_title("LMPSO (exact stable steps): the Levy index beta")
     _save(fig, path)
 
 
-def final_costs(costs: dict[str, np.ndarray], path: Path, floor: float) -> None:
-    """Box plot of the final cost of every optimiser over seeds."""
+def final_costs(costs: dict[str, np.ndarray], path: Path, floor: float, baselines: dict[str, float] | None = None) -> None:
+    """Box plot of the final cost of every optimiser over seeds; the baselines as reference lines."""
+    from matplotlib.lines import Line2D
+
     order = sorted(costs, key=lambda k: np.median(costs[k]))
-    fig, ax = _figure(figsize=(7.5, 4.2))
-    ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True)
-    ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
+    fig, ax = _figure(figsize=(7.5, 4.6))
+    ax.boxplot([costs[k] for k in order], tick_labels=[display_name(k) for k in order], showmeans=True)
+    handles = [Line2D([], [], color="C1", label="median (line), quartiles (box), 1.5 IQR (whiskers)"),
+               Line2D([], [], color="C2", marker="^", ls="", label="mean"),
+               Line2D([], [], color="k", marker="o", mfc="none", ls="", label="run beyond the whiskers")]
+    ax.axhline(floor, color="k", ls=":")
+    handles.append(Line2D([], [], color="k", ls=":", label="physical floor (ITAE)"))
+    for i, (name, cost) in enumerate(sorted((baselines or {}).items(), key=lambda kv: kv[1])[:3]):
+        ax.axhline(cost, color=f"C{4 + i}", ls="--", lw=0.9)
+        handles.append(Line2D([], [], color=f"C{4 + i}", ls="--", label=f"{display_name(name)} (baseline)"))
     ax.set_yscale("log")
-    ax.set_ylabel("final cost J (nominal)")
+    ax.set_ylabel(f"final nominal {_COST_LABEL}", fontsize=8)
     ax.set_title("Final cost after the budget, over seeds")
-    ax.legend(fontsize=8)
+    ax.legend(handles=handles, fontsize=7, loc="upper left")
     ax.tick_params(axis="x", labelrotation=30)
     for label in ax.get_xticklabels():
         label.set_horizontalalignment("right")
+    _save(fig, path)
+
+
+def gain_landing(gains: dict[str, np.ndarray], lower: np.ndarray, upper: np.ndarray, names, path: Path) -> None:
+    """Where each optimiser's tuned gains land: every run's 8 gains, normalised to the box [0, 1]."""
+    fig, ax = _figure(figsize=(8, 4.2))
+    width = 0.8 / max(1, len(gains))
+    for i, (label, X) in enumerate(gains.items()):
+        scaled = (np.asarray(X) - lower) / (upper - lower)
+        offset = -0.4 + (i + 0.5) * width
+        for j in range(scaled.shape[1]):
+            ax.plot(np.full(scaled.shape[0], j + offset), scaled[:, j], ".", ms=3, color=f"C{i % 10}",
+                    label=display_name(label) if j == 0 else None)
+    ax.set_xticks(range(len(names)), names)
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_ylabel("gain, as a fraction of its range in the box")
+    ax.set_title("Where the tuned gains land (every run)")
+    ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.08))
     _save(fig, path)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from thermal_env import MODES, as_scenario, physical_floor
+from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
 from . import paper, plots, stats
 from .plan import SENSITIVITY_BETAS, beta_label, is_beta_variant
@@ -67,20 +67,25 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
 def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
     files = {}
     floor = physical_floor("nominal")["itae"]
+    nominal_ok = main_experiment(runs)
+    nominal_ok = nominal_ok[(nominal_ok["mode"] == "nominal") & (nominal_ok["status"] == "ok")]
     if histories_arr:
         files["convergence"] = out / "convergence.png"
         plots.convergence(histories_arr, files["convergence"], floor)
         final = {k: v[:, -1] for k, v in histories_arr.items()}
+        baselines = nominal_ok[nominal_ok["kind"] == "baseline"].set_index("controller")["cost"].to_dict()
         files["final_costs"] = out / "final_costs.png"
-        plots.final_costs(final, files["final_costs"], floor)
-    schemes = {}
-    for letter, controller in paper.SCHEMES.items():
-        if ((runs["controller"] == controller) & (runs["status"] == "ok")).any():
-            schemes[f"{letter}: {controller}"] = run_gains(median_run(runs, controller))
+        plots.final_costs(final, files["final_costs"], floor, baselines)
+        optimizers_ok = nominal_ok[nominal_ok["kind"] == "optimizer"]
+        landing = {c: g[[f"gain_{n}" for n in GAIN_NAMES]].to_numpy() for c, g in optimizers_ok.groupby("controller")}
+        files["gains"] = out / "gain_landing.png"
+        plots.gain_landing(landing, *GainSet.bounds(), GAIN_NAMES, files["gains"])
+    schemes = _response_schemes(runs, nominal_ok)
     if schemes:
-        for mode, name, title in (("nominal", "step_nominal.png", "Step responses (median run of each scheme), nominal"),
+        for mode, name, title in (("nominal", "step_nominal.png", "Step responses (median runs), nominal: the transient"),
                                   ("disturbance", "disturbance.png", "20 % load loss at 400 s (median runs)"),
-                                  ("composite", "composite.png", "Perturbed plant: K -10 %, T +25 % (median runs)")):
+                                  ("composite", "composite.png",
+                                   "Perturbed plant: K -10 %, T +25 % (median runs): the transient")):
             files[mode] = out / name
             plots.responses(schemes, mode, files[mode], title)
     betas = {}
@@ -91,6 +96,23 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
         files["beta"] = out / "beta_sensitivity.png"
         plots.beta_sensitivity(betas, files["beta"])
     return files
+
+
+def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame) -> dict[str, np.ndarray]:
+    """The paper's schemes A-E, the best tuning rule and the best reference optimiser: their gain sets."""
+    schemes = {}
+    for letter, controller in paper.SCHEMES.items():
+        if (nominal_ok["controller"] == controller).any():
+            schemes[f"{letter}: {plots.display_name(controller)}"] = run_gains(median_run(runs, controller))
+    medians = nominal_ok.groupby("controller")["cost"].median()
+    kinds = nominal_ok.groupby("controller")["kind"].first()
+    rules = medians[(kinds == "baseline") & ~medians.index.isin(list(paper.SCHEMES.values()))]
+    references = medians[(kinds == "optimizer") & ~medians.index.isin(list(paper.SCHEMES.values()))]
+    for what, pool in (("best tuning rule", rules), ("best reference optimiser", references)):
+        if len(pool):
+            best = pool.idxmin()
+            schemes[f"{what}: {plots.display_name(best)}"] = run_gains(median_run(runs, best))
+    return schemes
 
 
 def _nominal_pivot(runs: pd.DataFrame, mode: str = "nominal") -> pd.DataFrame:
