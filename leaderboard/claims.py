@@ -111,9 +111,8 @@ def _verdict(r: pd.Series) -> str:
     return "not detectable"
 
 
-def claims_lines(runs: pd.DataFrame) -> list[str]:
-    """One sentence per tested claim, for leaderboard.md."""
-    table = evaluate_claims(runs)
+def claims_lines(table: pd.DataFrame) -> list[str]:
+    """One sentence per tested claim of :func:`evaluate_claims`' ``table``, for leaderboard.md."""
     lines = []
     for _, r in table.iterrows():
         what = f"{r['metric']} in `{r['mode']}`" + (f" minus in `{r['degradation_from']}`" if r["degradation_from"] else "")
@@ -128,14 +127,15 @@ def claims_lines(runs: pd.DataFrame) -> list[str]:
     return lines
 
 
-def constriction_line(runs: pd.DataFrame) -> list[str]:
-    """Whether a verdict changes with the constriction PSO as the paper's "standard PSO"."""
+def constriction_line(runs: pd.DataFrame, ours: pd.DataFrame) -> list[str]:
+    """Whether a verdict of ``ours`` (:func:`evaluate_claims` of ``runs``) changes with the constriction
+    PSO as the paper's "standard PSO"."""
     import dataclasses
 
     if not (runs["controller"] == "pso_constriction").any():
         return []
     swapped = tuple(dataclasses.replace(c, comparator="pso_constriction") if c.comparator == "pso" else c for c in CLAIMS)
-    ours, theirs = evaluate_claims(runs), evaluate_claims(runs, swapped)
+    theirs = evaluate_claims(runs, swapped)
     if ours.empty or len(ours) != len(theirs):
         return []
     changed = [f"{a['claim']}: {a['verdict']} -> {b['verdict']}" for (_, a), (_, b) in zip(ours.iterrows(), theirs.iterrows(),

@@ -27,7 +27,7 @@ SCHEMES = {"A": "ziegler_nichols", "B": "empirical_fuzzy", "C": "pso", "D": "ips
 
 def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
     """Sentences saying which of the paper's claims hold here, with the numbers (``claims.py``'s rule)."""
-    from .claims import claims_lines, constriction_line
+    from .claims import claims_lines, constriction_line, evaluate_claims
 
     med = nominal.set_index("controller")
     out = []
@@ -36,17 +36,14 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
         order = " < ".join(sorted(c, key=c.get))
         out.append(f"Median nominal cost: PSO {fmt(c['pso'])}, IPSO {fmt(c['ipso'])}, LMPSO {fmt(c['lmpso'])} "
                    f"(order {order}; the paper's Table 3: LMPSO < IPSO < PSO in ITAE).")
-    out += claims_lines(runs)
-    out += constriction_line(runs)
+    tested = evaluate_claims(runs)
+    out += claims_lines(tested)
+    out += constriction_line(runs, tested)
     if "lmpso" in med.index:
         best = nominal.iloc[0]
         out.append(f"Best controller by median nominal cost: **{best['controller']}** ({fmt(best['cost_median'])}, "
                    f"{best['itae_floor_ratio']:.2f}x the ITAE floor).")
     return out
-
-
-def _faster(percent: float) -> str:
-    return f"{percent:.1f} % faster" if percent >= 0 else f"{-percent:.1f} % slower"
 
 
 def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
