@@ -53,13 +53,10 @@ def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
 
 def beta_section(runs: pd.DataFrame) -> list[str]:
     """LMPSO's Levy index: the paper's sensitivity figure as a table."""
-    md = []
-    md.append("## LMPSO's Levy index (the paper's sensitivity figure)")
-    md.append("")
-    md.append("LMPSO with exact symmetric stable Levy steps (`steps=\"stable\"`, Chambers-Mallows-Stuck) at each "
-              "index, on the same seeds: Mantegna's generator, the paper's and LMPSO's default, gives no step at all "
-              "at beta = 2. The main `lmpso` (Mantegna, beta = 1.5) for comparison.")
-    md.append("")
+    md = _section("LMPSO's Levy index (the paper's sensitivity figure)",
+                  "LMPSO with exact symmetric stable Levy steps (`steps=\"stable\"`, Chambers-Mallows-Stuck) at each "
+                  "index, on the same seeds: Mantegna's generator, the paper's and LMPSO's default, gives no step at "
+                  "all at beta = 2. The main `lmpso` (Mantegna, beta = 1.5) for comparison.")
     rows = []
     for label, beta, steps in [(beta_label(b), str(b), "stable") for b in SENSITIVITY_BETAS] + [("lmpso", "1.5", "Mantegna")]:
         group = ok_runs(runs, label, "nominal")
@@ -72,18 +69,19 @@ def beta_section(runs: pd.DataFrame) -> list[str]:
     return md
 
 
+def _section(title: str, text: str) -> list[str]:
+    return [f"## {title}", "", text, ""]
+
+
 def table3_section(runs: pd.DataFrame) -> list[str]:
     """The paper's Table 3 beside the median runs of our stand-ins for its schemes."""
-    md = []
-    md.append("## The paper's Table 3 beside ours")
-    md.append("")
-    md.append("Different set-ups: the paper's numbers come from its own Simulink model, whose rule base, membership "
-              "functions and PID form it does not give; ours from the benchmark definition in `docs/benchmark.md`. "
-              "The paper reports one run per scheme; our C/D/E are the median runs (by nominal cost) of 30 seeds of "
-              "PSO, IPSO and LMPSO. Our A is the Ziegler-Nichols PID; our B, the \"empirical fuzzy\", is a gain set "
-              "chosen by hand (`DEFAULT_GAINS`, docs/baselines.md), not the paper's, which it does not give. "
-              "Nominal mode.")
-    md.append("")
+    md = _section("The paper's Table 3 beside ours",
+                  "Different set-ups: the paper's numbers come from its own Simulink model, whose rule base, membership "
+                  "functions and PID form it does not give; ours from the benchmark definition in `docs/benchmark.md`. "
+                  "The paper reports one run per scheme; our C/D/E are the median runs (by nominal cost) of 30 seeds of "
+                  "PSO, IPSO and LMPSO. Our A is the Ziegler-Nichols PID; our B, the \"empirical fuzzy\", is a gain set "
+                  "chosen by hand (`DEFAULT_GAINS`, docs/baselines.md), not the paper's, which it does not give. "
+                  "Nominal mode.")
     rows = []
     for letter, (name, over, settle, itae) in PAPER_TABLE.items():
         controller = SCHEMES[letter]
