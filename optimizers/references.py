@@ -21,12 +21,17 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from .base import Optimizer
 from .isolation import CallbackDriven, PrivateGlobalRandom
+
+# pycma's BoundTransform reports, as a UserWarning, every repair of a point far outside [0, 1];
+# it repairs them as it should, and the notices flooded long runs' logs.
+warnings.filterwarnings("ignore", message="elements of z2", category=UserWarning, module="cma")
 
 
 class RandomSearch(Optimizer):
@@ -42,24 +47,46 @@ class RandomSearch(Optimizer):
 
 
 class CMAES(Optimizer):
-    """pycma's CMA-ES on the box scaled to [0, 1]^d (sigma0 = 0.3 of the range)."""
+    """pycma's CMA-ES on the box scaled to [0, 1]^d (sigma0 = 0.3 of the range).
+
+    ``restarts="ipop"`` gives IPOP-CMA-ES (A. Auger and N. Hansen, "A restart CMA evolution
+    strategy with increasing population size", CEC 2005): when pycma's own termination criteria
+    fire, the strategy restarts from a uniform random point with twice the population. Without
+    it (the default) pycma's criteria are ignored and one strategy runs until the budget ends.
+    """
 
     name = "cmaes"
 
-    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, sigma0: float = 0.3) -> None:
+    def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, sigma0: float = 0.3,
+                 restarts: str | None = None) -> None:
         super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter)
         if not (0.0 < sigma0 < 1.0):
             raise ValueError(f"sigma0 must be in (0, 1) (a fraction of the range), got {sigma0!r}")
-        import cma
-
+        if restarts not in (None, "ipop"):
+            raise ValueError(f"restarts must be None or 'ipop', got {restarts!r}")
+        self.sigma0, self.restarts = sigma0, restarts
         cma_seed = int(self.rng.integers(1, 2**31))
         self._random = PrivateGlobalRandom(cma_seed)
-        options = {"popsize": self.popsize, "bounds": [0.0, 1.0], "seed": cma_seed, "verbose": -9, "verb_log": 0}
-        with self._random:
-            self._es = cma.CMAEvolutionStrategy(np.full(self.dim, 0.5), sigma0, options)
+        self._population = self.popsize
+        self._n_restarts = 0
+        self._es = self._strategy(np.full(self.dim, 0.5), cma_seed)
         self._z: list[np.ndarray] = []
 
+    def _strategy(self, x0: np.ndarray, cma_seed: int):
+        import cma
+
+        options = {"popsize": self._population, "bounds": [0.0, 1.0], "seed": cma_seed, "verbose": -9, "verb_log": 0}
+        if self.restarts:
+            # pycma's absolute tolerances (1e-11) never fire on costs of 1e5: stop on relative ones.
+            options.update({"tolfunrel": 1e-9, "tolx": 1e-9})
+        with self._random:
+            return cma.CMAEvolutionStrategy(x0, self.sigma0, options)
+
     def _ask(self) -> np.ndarray:
+        if self.restarts and self._es.stop():
+            self._population *= 2
+            self._n_restarts += 1
+            self._es = self._strategy(self.rng.random(self.dim), int(self.rng.integers(1, 2**31)))
         with self._random:
             self._z = self._es.ask()
         return self.lower + np.clip(np.array(self._z), 0.0, 1.0) * self.width
@@ -70,6 +97,9 @@ class CMAES(Optimizer):
         finite = np.where(np.isfinite(F), F, np.finfo(float).max)
         with self._random:
             self._es.tell(self._z, finite.tolist())
+
+    def _info(self) -> dict:
+        return {"restarts": self._n_restarts, "final_popsize": self._population} if self.restarts else {}
 
 
 class DifferentialEvolution(CallbackDriven):
