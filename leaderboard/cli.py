@@ -228,12 +228,21 @@ def _leaderboard_plan(args: argparse.Namespace):
         raise ValueError(f"--ppo-timesteps must be >= 1, got {args.ppo_timesteps}")
     if args.dask_scheduler is not None and args.jobs is not None:
         raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
+    long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "10"))
+    long_budget = 10 * args.budget if args.long_budget is None else args.long_budget
+    best_known_budget = (3000 if args.quick else 50_000) if args.best_known_budget is None else args.best_known_budget
+    for name, value in (("--long-budget", long_budget), ("--best-known-budget", best_known_budget)):
+        if value < 0:
+            raise ValueError(f"{name} must be >= 0 (0 leaves those runs out), got {value}")
     ppo_steps = args.ppo_timesteps if args.ppo_timesteps is not None else (4096 if args.quick else None)
     names = [name.strip() for name in args.optimizers.split(",") if name.strip()] if args.optimizers else None
     specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
                         include_baselines=not args.no_baselines, include_ppo=not args.no_ppo, ppo_timesteps=ppo_steps,
-                        include_beta=not args.no_beta)
-    return specs, {"seeds": len(seeds), "budget": args.budget, "objective": args.objective}
+                        include_beta=not args.no_beta, long_seeds=long_seeds, long_budget=long_budget,
+                        best_known_budget=best_known_budget)
+    return specs, {"seeds": len(seeds), "budget": args.budget, "objective": args.objective,
+                   "long_seeds": len(long_seeds) if long_budget else 0, "long_budget": long_budget,
+                   "best_known_budget": best_known_budget}
 
 
 def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
@@ -290,6 +299,11 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
     lb.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
                     help="what the optimisers tune for: nominal or robust (default: nominal)")
+    lb.add_argument("--long-budget", type=int,
+                    help="evaluations of the long-budget ranking runs (default: 10x --budget; 0 leaves them out)")
+    lb.add_argument("--long-seeds", help="seeds of the long-budget runs (default 10; 1 with --quick) or a list")
+    lb.add_argument("--best-known-budget", type=int,
+                    help="evaluations of each best-known search (default 50000; 3000 with --quick; 0 leaves them out)")
     lb.add_argument("--optimizers", help="comma-separated subset of optimizers.available() (default: all)")
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")

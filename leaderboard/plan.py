@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import optimizers
 from baselines import available as baseline_names
+from thermal_env import MODES
 
 from .runner import OBJECTIVES, RunSpec
 
-__all__ = ["build_specs", "BETAS", "SENSITIVITY_BETAS", "beta_label", "is_beta_variant"]
+__all__ = ["build_specs", "BEST_KNOWN_SEARCHES", "BETAS", "SENSITIVITY_BETAS", "beta_label", "is_beta_variant"]
 
 #: The Levy indices of the paper's sensitivity figure. Each runs LMPSO with exact stable steps
 #: (``steps="stable"``): Mantegna's generator, LMPSO's default, gives no step at all at beta = 2.
@@ -26,20 +27,43 @@ def is_beta_variant(label: str) -> bool:
     return label.startswith("lmpso[")
 
 
+#: The long searches of the best-known costs: (label, optimiser, options). IPOP-CMA-ES and DE
+#: are the strongest general-purpose references registered; their minimum, and any lower cost a
+#: leaderboard run finds, is the best-known cost of an objective (``tables.best_known``).
+BEST_KNOWN_SEARCHES = (("best_known[cmaes_ipop]", "cmaes", (("restarts", "ipop"),)),
+                       ("best_known[de]", "de", ()))
+
+
 def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
                 include_baselines: bool = True, include_ppo: bool = True, ppo_timesteps: int | None = None,
-                include_beta: bool = True) -> list[RunSpec]:
-    """Every optimiser over ``seeds``, the LMPSO beta variants, the baselines and the PPO agents."""
+                include_beta: bool = True, long_seeds: list[int] = (), long_budget: int = 0,
+                best_known_budget: int = 0) -> list[RunSpec]:
+    """Every run of a leaderboard, longest first (so that parallel workers finish together).
+
+    The main experiment (every optimiser over ``seeds`` with ``budget`` evaluations), the LMPSO
+    beta variants, the baselines and the PPO agents; with ``long_budget``, every optimiser again
+    over ``long_seeds`` with that budget (the fixed-budget ranking at 10x the paper's budget);
+    with ``best_known_budget``, the long searches of the best-known cost of ``objective`` and of
+    every mode (:data:`BEST_KNOWN_SEARCHES`, seed 0).
+    """
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {tuple(OBJECTIVES)}, got {objective!r}")
     names = optimizer_names or optimizers.available()
     unknown = [n for n in names if n not in optimizers.available()]
     if unknown:
         raise ValueError(f"unknown optimisers {unknown}; available: {optimizers.available()}")
-    specs = [RunSpec("optimizer", name, name, seed, budget, objective) for name in names for seed in seeds]
+    specs = []
+    if best_known_budget:
+        objectives = dict.fromkeys([objective, *MODES])
+        specs += [RunSpec("optimizer", name, label, 0, best_known_budget, target, options, track="best_known")
+                  for target in objectives for label, name, options in BEST_KNOWN_SEARCHES]
+    if long_budget:
+        specs += [RunSpec("optimizer", name, name, seed, long_budget, objective, track="long")
+                  for seed in long_seeds for name in names]
+    specs += [RunSpec("optimizer", name, name, seed, budget, objective) for name in names for seed in seeds]
     if include_beta and "lmpso" in names:
         specs += [RunSpec("optimizer", "lmpso", beta_label(beta), seed, budget, objective,
-                          (("beta", beta), ("steps", "stable")))
+                          (("beta", beta), ("steps", "stable")), track="beta")
                   for beta in BETAS for seed in seeds]
     if include_baselines:
         specs += [RunSpec("baseline", name, name) for name in baseline_names()]

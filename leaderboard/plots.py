@@ -16,7 +16,7 @@ from thermal_env.floors import full_heat_response
 from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
-           "display_name", "DISPLAY_NAMES"]
+           "runtime_ecdf", "display_name", "DISPLAY_NAMES"]
 
 #: How the figures name the controllers.
 DISPLAY_NAMES = {
@@ -24,7 +24,8 @@ DISPLAY_NAMES = {
     "random": "random search", "cmaes": "CMA-ES", "de": "DE", "ngopt": "NGOpt", "pyswarms": "pyswarms PSO",
     "ziegler_nichols": "Ziegler-Nichols PID", "cohen_coon": "Cohen-Coon PID", "simc": "SIMC PI", "amigo": "AMIGO PID",
     "itae_setpoint": "ITAE-rule PID", "empirical_fuzzy": "empirical fuzzy PID", "ppo_gains": "PPO (gains)",
-    "ppo_heater": "PPO (heater)",
+    "ppo_heater": "PPO (heater)", "best_known[cmaes_ipop]": "IPOP-CMA-ES (long search)",
+    "best_known[de]": "DE (long search)",
 }
 _COST_LABEL = "cost J = ITAE + 1e-3 ISU"
 _HEATER_LABEL = "heater command u (heater units, 0-200)"
@@ -59,6 +60,23 @@ def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> N
     ax.set_xlabel("objective evaluations")
     ax.set_ylabel(f"best-so-far nominal {_COST_LABEL}", fontsize=8)
     ax.set_title("Convergence: median and interquartile range over seeds")
+    ax.legend(fontsize=8, ncol=2)
+    _save(fig, path)
+
+
+def runtime_ecdf(evaluations: np.ndarray, curves: dict[str, tuple[np.ndarray, int]], path: Path, paper_budget: int,
+                 title: str) -> None:
+    """Share of (run, target) pairs reached against evaluations (log axis), per optimiser."""
+    fig, ax = _figure(figsize=(7.5, 4.5))
+    for i, (label, (share, n)) in enumerate(sorted(curves.items())):
+        ax.step(evaluations, share, where="post", color=f"C{i % 10}", lw=2 if label == "lmpso" else 1.2,
+                ls="-" if i < 10 else "--", label=f"{display_name(label)} (n={n})")
+    ax.axvline(paper_budget, color="k", ls=":", label=f"the paper's budget ({paper_budget})")
+    ax.set_xscale("log")
+    ax.set_ylim(0, 1)
+    ax.set_xlabel("objective evaluations")
+    ax.set_ylabel("share of (run, target) pairs reached")
+    ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, ncol=2)
     _save(fig, path)
 

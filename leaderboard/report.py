@@ -14,8 +14,8 @@ import pandas as pd
 
 from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
-from . import paper, plots, stats
-from .plan import SENSITIVITY_BETAS, beta_label, is_beta_variant
+from . import paper, plots, stats, targets, views
+from .plan import SENSITIVITY_BETAS, beta_label
 from .tables import (
     TABLE_METRICS,
     comparisons,
@@ -40,17 +40,22 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runs = runs_table(records)
-    runs.to_csv(out / "runs.csv", index=False)
+    every_run = runs_table(records)
+    every_run.to_csv(out / "runs.csv", index=False)
+    known = targets.best_known(every_run, dict.fromkeys([config["objective"], *MODES]))
+    known.to_csv(out / "best_known.csv", index=False)
+    best = known.set_index("objective")["best_known_cost"].to_dict() if len(known) else {}
+    runs = every_run[every_run["track"].isin(("main", "beta"))]
     paired = comparisons(runs)
-    tables = {mode: mode_table(runs, mode, paired=paired) for mode in MODES}
+    tables = {mode: mode_table(runs, mode, paired=paired, best_known_cost=best.get(mode, np.nan)) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)
 
-    ok_opt = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"]
+    ok_opt = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
+              and r["spec"].get("track", "main") in ("main", "beta")]
     histories: dict[str, list] = {}
     for rec in ok_opt:
         histories.setdefault(rec["spec"]["label"], []).append(rec["history"])
-    histories_arr = {k: np.array(v) for k, v in histories.items() if not is_beta_variant(k)}
+    histories_arr = views.histories_by_track(records, "main")
     conv_rows = []
     for label, runs_h in sorted(histories_arr.items()):
         q1, med, q3 = np.quantile(runs_h, [0.25, 0.5, 0.75], axis=0)
@@ -60,8 +65,29 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
 
     files = _figures(runs, histories, histories_arr, out)
     files.update(_cd_figure(runs, out))
-    (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files))
-    return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", **files}
+    budget_views = _budget_views(records, every_run, known, config, out, files)
+    (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views))
+    return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", "best_known": out / "best_known.csv",
+            **files}
+
+
+def _budget_views(records, every_run, known, config, out: Path, files: dict[str, Path]) -> list[str]:
+    """The best-known costs, the ranking at both budgets and the fixed-target view (with its figure)."""
+    objective = config["objective"]
+    md = views.best_known_section(known, config.get("best_known_budget", 0))
+    if not len(known) or objective not in set(known["objective"]):
+        return md
+    best = float(known.set_index("objective").loc[objective, "best_known_cost"])
+    md += views.budget_ranking_section(every_run, objective, best,
+                                       {"main": config["budget"], "long": config.get("long_budget", 0)})
+    tracks = {"At the paper's budget (the main experiment)": views.histories_by_track(records, "main"),
+              "At ten times the paper's budget": views.histories_by_track(records, "long")}
+    histories = tracks["At ten times the paper's budget"] or tracks["At the paper's budget (the main experiment)"]
+    figure = None
+    if histories:
+        figure = files["runtime_ecdf"] = out / "runtime_ecdf.png"
+        views.runtime_figure(histories, best, figure, config["budget"])
+    return md + views.fixed_target_section(objective, best, tracks, figure)
 
 
 def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
@@ -132,28 +158,34 @@ def _cd_figure(runs: pd.DataFrame, out: Path) -> dict[str, Path]:
     return {"critical_difference": path}
 
 
-def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict, files: dict[str, Path]) -> str:
+def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict, files: dict[str, Path],
+              budget_views: list[str]) -> str:
     md = _header_section(runs, config)
     if "nominal" in tables:
         md += paper.claims_section(runs, tables["nominal"])
     for mode, table in tables.items():
         md += _mode_section(runs, mode, table)
+    md += budget_views
     md += paper.beta_section(runs)
     md += paper.table3_section(runs)
     md += _failed_section(runs)
     md += _figures_section(files)
-    md.append("Raw data: `runs.csv` (one row per controller, seed and mode), `leaderboard.csv`, `convergence_median.csv`.")
+    md.append("Raw data: `runs.csv` (one row per controller, seed and mode, every track), `leaderboard.csv`, "
+              "`best_known.csv`, `convergence_median.csv`.")
     return "\n".join(md) + "\n"
 
 
 def _header_section(runs: pd.DataFrame, config: dict) -> list[str]:
-    setting = json.dumps({k: config[k] for k in ("seeds", "budget", "objective")})
+    setting = json.dumps(config)
     return ["# ThermalFOPDT-v0 leaderboard", "", (
         f"Generated by `thermal-bench leaderboard` with `{setting}`: {runs['config_hash'].nunique()} runs "
         "(wall times: `timing.json` and the run store, not committed). Every optimiser tunes the 8 gains with "
         f"a budget of {config['budget']} evaluations of the `{config['objective']}` objective, once per seed; the best "
         "gain set of each run is then evaluated in every mode. Baselines are deterministic (n = 1); each PPO agent is "
         "one training run (n = 1). Cells are median [first quartile, third quartile] over seeds."
+        + (f" Besides the main experiment: every optimiser again with {config['long_budget']:,} evaluations over "
+           f"{config['long_seeds']} seeds (the ranking at 10x the budget), and the searches of the best-known costs "
+           f"({config['best_known_budget']:,} evaluations each)." if config.get("long_budget") else "")
     ), ""]
 
 
@@ -169,7 +201,7 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
                f"{as_scenario(mode).load_time_s:g} s before the load step (SPEC section 5); the load step's own "
                "response is in the peak-deviation and recovery columns.", ""]
     reference = table["reference"].iloc[0] if len(table) else "lmpso"
-    headers = ["rank", "controller", "kind", "n", "cost", "ITAE", "settling time s", "overshoot %"]
+    headers = ["rank", "controller", "kind", "n", "cost", "regret %", "ITAE", "settling time s", "overshoot %"]
     if disturbance:
         headers += ["peak deviation degC", "recovery s"]
     headers += ["ITAE / floor", "settling / floor", f"p vs {reference.upper()} (Wilcoxon, Holm)",
@@ -178,7 +210,8 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
     for _, r in table.iterrows():
         cells = [str(r["rank"]), r["controller"] + (f" ({r['n_failed']} failed)" if r["n_failed"] else ""),
                  r["kind"], str(r["n"])]
-        cells += [summary_cell(r, m) for m in TABLE_METRICS]
+        cells += [summary_cell(r, "cost"), f"{r['regret_pct']:.2f}"]
+        cells += [summary_cell(r, m) for m in TABLE_METRICS if m != "cost"]
         if disturbance:
             cells += [summary_cell(r, "peak_deviation"), summary_cell(r, "recovery_time_s")]
         cells += [f"{r['itae_floor_ratio']:.2f}", f"{r['settling_floor_ratio']:.2f}", p_text(r["p_vs_ref_holm"])]

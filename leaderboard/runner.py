@@ -44,11 +44,15 @@ from thermal_env import MODES, evaluate, evaluate_batch
 from .store import RunStore, provenance, run_key
 
 __all__ = ["RunSpec", "execute_run", "run_all", "Outcome", "RunnerError", "Interrupted", "OBJECTIVES",
-           "MAX_POOL_RESTARTS"]
+           "TRACKS", "MAX_POOL_RESTARTS"]
 
-#: The objectives an optimiser can tune for: the paper's nominal cost, or the mean cost over
-#: the three modes of the paper (nominal, disturbance, composite).
-OBJECTIVES = {"nominal": ("nominal",), "robust": ("nominal", "disturbance", "composite")}
+#: The objectives an optimiser can tune for: the cost in one mode (the paper's is ``nominal``), or
+#: ``robust``, the mean cost over the three modes of the paper (nominal, disturbance, composite).
+OBJECTIVES = {**{mode: (mode,) for mode in MODES}, "robust": ("nominal", "disturbance", "composite")}
+
+#: What a run is for: the main experiment, the Levy-index sensitivity, the long-budget ranking
+#: (10x the paper's budget) or the long searches of the best-known costs.
+TRACKS = ("main", "beta", "long", "best_known")
 
 #: How often a broken local process pool is replaced before the leaderboard gives up.
 MAX_POOL_RESTARTS = 3
@@ -65,6 +69,7 @@ class RunSpec:
     budget: int = 0  # evaluations (optimisers) or training steps (PPO)
     objective: str = "nominal"
     options: tuple = field(default_factory=tuple)  # (key, value) pairs for the optimiser
+    track: str = "main"  # one of TRACKS
 
     def key(self) -> str:
         """The run key: a hash of the spec, the library versions and the code (``store.run_key``)."""

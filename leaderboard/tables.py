@@ -11,7 +11,7 @@ import pandas as pd
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES, physical_floor
 
 from . import stats
-from .plan import is_beta_variant
+from .runner import TRACKS
 from .store import spec_hash
 
 __all__ = ["runs_table", "mode_table", "comparisons", "TABLE_METRICS", "COMPARISON_COLUMNS"]
@@ -34,7 +34,8 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
     for rec in records:
         spec = rec["spec"]
         base = {
-            "controller": spec["label"], "kind": spec["kind"], "name": spec["name"], "seed": spec["seed"],
+            "controller": spec["label"], "kind": spec["kind"], "track": spec.get("track", "main"),
+            "name": spec["name"], "seed": spec["seed"],
             "objective": spec["objective"], "budget": spec["budget"], "status": rec["status"], "error": rec["error"],
         }
         gains = rec.get("gains") or [math.nan] * 8
@@ -50,8 +51,10 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     order = {"optimizer": 0, "baseline": 1, "ppo": 2}
     table["_kind"] = table["kind"].map(order)
+    table["_track"] = table["track"].map({t: i for i, t in enumerate(TRACKS)})
     table["_mode"] = table["mode"].map({m: i for i, m in enumerate(MODES)})
-    table = table.sort_values(["_kind", "controller", "seed", "_mode"]).drop(columns=["_kind", "_mode"])
+    table = table.sort_values(["_track", "_kind", "controller", "objective", "seed", "_mode"])
+    table = table.drop(columns=["_track", "_kind", "_mode"])
     return table.reset_index(drop=True)
 
 
@@ -84,8 +87,8 @@ def ok_runs(runs: pd.DataFrame, controller: str, mode: str) -> pd.DataFrame:
 
 
 def main_experiment(runs: pd.DataFrame) -> pd.DataFrame:
-    """All runs but the beta-sensitivity variants of LMPSO."""
-    return runs[~runs["controller"].map(is_beta_variant)]
+    """The runs of the main experiment: not the beta sensitivity, the long budget or the best-known searches."""
+    return runs[runs["track"] == "main"]
 
 
 def p_text(p: float) -> str:
@@ -130,11 +133,12 @@ def comparisons(runs: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
 
 
 def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso",
-               paired: pd.DataFrame | None = None) -> pd.DataFrame:
+               paired: pd.DataFrame | None = None, best_known_cost: float = math.nan) -> pd.DataFrame:
     """The leaderboard of one mode: one row per controller (main experiment only).
 
     ``paired`` is :func:`comparisons`' table (computed if not given); its columns are joined
-    to the optimisers' rows.
+    to the optimisers' rows. ``regret_pct`` is the median cost's excess over ``best_known_cost``
+    (``targets.best_known``), in per cent.
     """
     paired = comparisons(runs, reference) if paired is None else paired
     paired = paired[paired["mode"] == mode].set_index("controller")
@@ -149,6 +153,7 @@ def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso",
         for metric in (*TABLE_METRICS, "peak_deviation", "recovery_time_s"):
             med, q1, q3 = stats.summarise(good[metric].to_numpy())
             row[f"{metric}_median"], row[f"{metric}_q1"], row[f"{metric}_q3"] = med, q1, q3
+        row["regret_pct"] = (row["cost_median"] / best_known_cost - 1.0) * 100.0
         row["itae_floor_ratio"] = row["itae_median"] / floor["itae"]
         row["settling_floor_ratio"] = row["settling_time_s_median"] / floor["settling_time_s"]
         row["reference"] = reference

@@ -67,7 +67,7 @@ def test_tune_takes_objective_not_mode(capsys):
     with pytest.raises(SystemExit):
         main(["tune", "--mode", "nominal"])
     with pytest.raises(SystemExit):
-        main(["tune", "--objective", "composite"])  # not an objective: argparse lists the choices
+        main(["tune", "--objective", "hot"])  # not an objective: argparse lists the choices
     assert "invalid choice" in capsys.readouterr().err
     assert main(["tune", "--optimizer", "pso", "--budget", "5"]) == 2
     assert "--budget must be at least one batch" in capsys.readouterr().err

@@ -26,7 +26,7 @@ def _sourced() -> set[str]:
     board = pd.read_csv(ROOT / "results" / "leaderboard.csv")
     ipso = board[(board["mode"] == "nominal") & (board["controller"] == "ipso")].iloc[0]
     runs = pd.read_csv(ROOT / "results" / "runs.csv")
-    nominal = runs[runs["mode"] == "nominal"]
+    nominal = runs[(runs["mode"] == "nominal") & (runs["track"] == "main")]
     escape = nominal.groupby("controller")["stall_escape_rate"].median()
     derived = [-ipso["diff_vs_ref_median"], -ipso["diff_vs_ref_high"], -ipso["diff_vs_ref_low"],
                100 * ipso["p_beats_ref"], 100 * escape["lmpso"], 100 * escape["ipso"]]

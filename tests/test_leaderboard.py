@@ -15,6 +15,10 @@ from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES
 from .plugin_example import CentreThenRandom
 
 TINY = ["--seeds", "2", "--budget", "40", "--optimizers", "pso,lmpso", "--quiet"]
+#: Leaves out the long-budget ranking and the best-known searches.
+MAIN_ONLY = ["--long-budget", "0", "--best-known-budget", "0"]
+#: The tiny leaderboard's long-budget and best-known runs.
+TINY_LONG = ["--long-budget", "80", "--long-seeds", "2", "--best-known-budget", "100"]
 
 
 def written_files(out):
@@ -24,17 +28,28 @@ def written_files(out):
 
 def test_tiny_leaderboard_writes_every_output(tmp_path):
     out = tmp_path / "lb"
-    assert main(["leaderboard", "--out", str(out), *TINY, "--ppo-timesteps", "2048", "--jobs", "1",
+    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--ppo-timesteps", "2048", "--jobs", "1",
                  "--ppo-dir", str(tmp_path / "ppo")]) == 0
     for name in ("runs.csv", "leaderboard.csv", "leaderboard.md", "convergence_median.csv", "convergence.png",
-                 "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png"):
+                 "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png",
+                 "best_known.csv", "runtime_ecdf.png"):
         assert (out / name).is_file(), name
-    runs = pd.read_csv(out / "runs.csv")
+    every_run = pd.read_csv(out / "runs.csv")
+    tracks = every_run.drop_duplicates("config_hash")["track"].value_counts().to_dict()
+    assert tracks == {"main": 2 * 2 + 6 + 2, "beta": 3 * 2, "long": 2 * 2, "best_known": 2 * len(MODES)}
+    assert every_run.loc[every_run["track"] == "long", "budget"].eq(80).all()
+    assert every_run.loc[every_run["track"] == "best_known", "budget"].eq(100).all()
+    known = pd.read_csv(out / "best_known.csv").set_index("objective")
+    assert list(known.index) == list(MODES)
+    for mode in MODES:  # the lowest cost of any gain set in that mode
+        gain_sets = every_run[(every_run["mode"] == mode) & every_run["kind"].isin(["optimizer", "baseline"])]
+        assert known.loc[mode, "best_known_cost"] == gain_sets["cost"].min()
+    runs = every_run[every_run["track"].isin(["main", "beta"])]
     for column in ("controller", "kind", "seed", "mode", "budget", "versions", "config_hash", "status",
                    *METRIC_NAMES, *(f"gain_{g}" for g in GAIN_NAMES)):
         assert column in runs.columns, column
     assert "wall_time_s" not in runs.columns  # timing is in timing.json: committed files do not change on a rerun
-    assert json.loads((out / "timing.json").read_text())["runs"] == len(runs) // len(MODES)
+    assert json.loads((out / "timing.json").read_text())["runs"] == len(every_run) // len(MODES)
     controllers = set(runs["controller"])
     assert {"pso", "lmpso", "lmpso[stable,beta=1.0]", "lmpso[stable,beta=1.5]", "lmpso[stable,beta=2.0]",
             "ziegler_nichols", "cohen_coon", "simc", "amigo",
@@ -52,15 +67,21 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     assert list(nominal["rank"]) == list(range(1, len(nominal) + 1))
     assert nominal["cost_median"].is_monotonic_increasing
     assert (board["itae_floor_ratio"] >= 1).all()
+    for mode in MODES:
+        rows = board[board["mode"] == mode]
+        assert np.allclose(rows["regret_pct"], (rows["cost_median"] / known.loc[mode, "best_known_cost"] - 1) * 100)
+        assert (rows["regret_pct"] >= 0).all()
     md = (out / "leaderboard.md").read_text()
     for text in ("What the paper claims", "Mode `disturbance`", "p vs LMPSO (Wilcoxon, Holm)", "verdict (ROPE 1 %)",
+                 "regret %", "## Best-known costs", "## Ranking at the paper's budget and at 10x", "## Fixed-target view",
+                 "cost at 80 (n=2)", "ERT to 1.02x",
                  "Friedman", "Table 3",
                  "E: LMPSO", "![convergence](convergence.png)", "beta = 1.5"):
         assert text in md, text
 
 
 def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(tmp_path, monkeypatch, capsys):
-    args = [*TINY, "--no-ppo", "--no-baselines", "--jobs", "1"]
+    args = [*TINY, *MAIN_ONLY, "--no-ppo", "--no-baselines", "--jobs", "1"]
     reference = tmp_path / "reference"
     assert main(["leaderboard", "--out", str(reference), *args]) == 0
 
@@ -101,7 +122,7 @@ def test_failed_runs_are_recorded_the_rest_goes_on_and_the_exit_code_is_1(tmp_pa
     try:
         out = tmp_path / "lb"
         assert main(["leaderboard", "--out", str(out), "--seeds", "2", "--budget", "40", "--optimizers", "pso,broken",
-                     "--no-ppo", "--no-baselines", "--jobs", "1", "--quiet"]) == 1
+                     *MAIN_ONLY, "--no-ppo", "--no-baselines", "--jobs", "1", "--quiet"]) == 1
     finally:
         optimizers.registry._REGISTERED.clear()
     err = capsys.readouterr().err
@@ -126,7 +147,7 @@ def test_tune_prints_gains_and_metrics(capsys):
 @pytest.mark.parametrize("argv, message", [
     (["tune", "--optimizer", "sa"], "argument --optimizer: invalid choice: 'sa'"),
     (["tune", "--budget", "0"], "--budget must be >= 1"),
-    (["tune", "--objective", "drift"], "argument --objective: invalid choice: 'drift'"),
+    (["tune", "--objective", "hot"], "argument --objective: invalid choice: 'hot'"),
     (["leaderboard", "--seeds", "x"], "--seeds must be"),
     (["leaderboard", "--optimizers", "pso,sa", "--quiet"], "unknown optimisers"),
     (["leaderboard", "--jobs", "0"], "--jobs must be >= 1"),
@@ -200,7 +221,7 @@ def test_quick_output_is_ignored_by_git():
 
 
 def test_a_corrupt_store_file_is_reported_and_run_again(tmp_path, capsys):
-    args = ["leaderboard", "--out", str(tmp_path), "--seeds", "2", "--budget", "20", "--optimizers", "pso",
+    args = ["leaderboard", "--out", str(tmp_path), "--seeds", "2", "--budget", "20", "--optimizers", "pso", *MAIN_ONLY,
             "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]
     assert main(args) == 0
     before = (tmp_path / "runs.csv").read_bytes()
@@ -317,7 +338,7 @@ def test_paired_comparison_effect_sizes_and_verdicts():
 
 def test_the_family_is_holm_corrected_across_modes(tmp_path):
     assert main(["leaderboard", "--out", str(tmp_path), "--seeds", "6", "--budget", "40", "--optimizers", "pso,random,lmpso",
-                 "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]) == 0
+                 *MAIN_ONLY, "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]) == 0
     board = pd.read_csv(tmp_path / "leaderboard.csv")
     rows = board[board["controller"] != "lmpso"]
     assert len(rows) == 2 * len(MODES)

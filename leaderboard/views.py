@@ -1,0 +1,143 @@
+"""The fixed-target and fixed-budget sections of ``leaderboard.md`` (definitions: ``targets.py``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from thermal_env import GAIN_NAMES
+
+from . import plots, stats, targets
+from .tables import fmt, markdown_table, p_text, values_cell
+
+__all__ = ["histories_by_track", "best_known_section", "fixed_target_section", "budget_ranking_section",
+           "runtime_figure"]
+
+
+def histories_by_track(records: list[dict], track: str) -> dict[str, np.ndarray]:
+    """The best-so-far histories of the successful optimiser runs of ``track``, by controller (seed order)."""
+    chosen = sorted((r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
+                     and r["spec"].get("track", "main") == track), key=lambda r: (r["spec"]["label"], r["spec"]["seed"]))
+    out: dict[str, list] = {}
+    for rec in chosen:
+        out.setdefault(rec["spec"]["label"], []).append(rec["history"])
+    return {label: np.array(h, dtype=float) for label, h in out.items()}
+
+
+def best_known_section(known: pd.DataFrame, evaluations: int) -> list[str]:
+    """The best-known cost of every objective, where it comes from, and its gain set."""
+    if known.empty:
+        return []
+    searches = [c for c in known.columns if c.startswith("search:")]
+    headers = ["objective", "best-known cost", "found by", *[f"{plots.display_name(c[7:])}" for c in searches],
+               "gain set (" + ", ".join(GAIN_NAMES) + ")"]
+    rows = []
+    for _, r in known.iterrows():
+        found = (plots.display_name(r["controller"]) if r["track"] == "best_known" else
+                 f"{r['controller']} seed {r['seed']} ({r['track']} track, {r['budget']:,} evaluations)")
+        if r["tuned_on"] != r["objective"]:
+            found += f", tuned on `{r['tuned_on']}`"
+        gains = ", ".join(f"{r[f'gain_{n}']:.6g}" for n in GAIN_NAMES)
+        rows.append([f"`{r['objective']}`", fmt(r["best_known_cost"]), found,
+                     *[fmt(r[c]) for c in searches], gains])
+    factors = ", ".join(f"{f:g}" for f in targets.TARGET_FACTORS)
+    beaten = known[known["track"] != "best_known"]
+    note = ("" if beaten.empty else " For " + ", ".join(f"`{o}`" for o in beaten["objective"]) + ", a run of the "
+            "leaderboard found a lower cost than both long searches: the cost has several basins, and the best-known "
+            "cost is an upper bound on the optimum, not the optimum.")
+    return ["## Best-known costs", "", (
+        f"For each objective, the lowest cost any gain set reaches: two long searches on that objective "
+        f"(IPOP-CMA-ES and DE, {evaluations:,} evaluations each, seed 0, `plan.BEST_KNOWN_SEARCHES`) or, if lower, "
+        "any run of this leaderboard evaluated on it. The regret columns of the tables are the excess over it in "
+        f"per cent; the fixed-target targets are {factors} times it." + note), "", markdown_table(headers, rows), ""]
+
+
+def _ert_rows(histories: dict[str, np.ndarray], best: float) -> list[list[str]]:
+    target_values = best * np.array(targets.TARGET_FACTORS)
+    rows = []
+    for label, runs in histories.items():
+        rt = np.array([targets.runtimes(h, target_values) for h in runs])  # (runs, targets)
+        budgets = np.full(len(runs), runs.shape[1])
+        cells = []
+        for j in range(len(target_values)):
+            ert, hits = targets.expected_running_time(rt[:, j], budgets)
+            cells.append(f"{fmt(ert) if np.isfinite(ert) else 'inf'} ({hits}/{len(runs)})")
+        rows.append([plots.display_name(label), *cells])
+    return rows
+
+
+def fixed_target_section(objective: str, best: float, tracks: dict[str, dict[str, np.ndarray]],
+                         figure: Path | None) -> list[str]:
+    """Expected running time to each target, per optimiser, at each budget."""
+    if not any(tracks.values()):
+        return []
+    headers = ["optimiser", *[f"ERT to {f:g}x ({fmt(f * best)})" for f in targets.TARGET_FACTORS]]
+    md = ["## Fixed-target view", "", (
+        f"Objective `{objective}`. Expected running time (ERT, evaluations) to reach each target, from the "
+        "best-so-far cost of every run: the evaluations of all runs until they reach the target or their budget ends, "
+        "divided by the runs that reach it (COCO's definition); in brackets, the runs that reach it. `inf`: no run "
+        "does within its budget."), ""]
+    for name, histories in tracks.items():
+        if histories:
+            n_seeds = max(len(h) for h in histories.values())
+            budget = max(h.shape[1] for h in histories.values())
+            md += [f"{name}: budget {budget:,} evaluations, {n_seeds} seeds.", "",
+                   markdown_table(headers, _ert_rows(histories, best)), ""]
+    if figure is not None:
+        md += [f"The runtime ECDF over all runs and the five targets is `{figure.name}`.", ""]
+    return md
+
+
+def runtime_figure(histories: dict[str, np.ndarray], best: float, path: Path, paper_budget: int) -> None:
+    """The runtime ECDF of every optimiser over its runs and the targets (one PNG)."""
+    target_values = best * np.array(targets.TARGET_FACTORS)
+    budget = max(h.shape[1] for h in histories.values())
+    evaluations = np.unique(np.geomspace(1, budget, 400).round())
+    curves = {}
+    for label, runs in histories.items():
+        rt = np.array([targets.runtimes(h, target_values) for h in runs])
+        curves[label] = (targets.runtime_ecdf(rt, evaluations), len(runs))
+    plots.runtime_ecdf(evaluations, curves, path, paper_budget,
+                       f"Runtime ECDF: targets {', '.join(f'{f:g}' for f in targets.TARGET_FACTORS)} x best-known cost")
+
+
+def _rank_columns(costs: pd.DataFrame, best: float) -> dict[str, tuple[str, str, str]]:
+    """controller -> (median [IQR] cell, regret % of the median, mean Friedman rank), over complete seeds."""
+    pivot = costs.pivot_table(index="seed", columns="controller", values="objective_cost").dropna()
+    ranks = pivot.rank(axis=1).mean(axis=0) if pivot.shape[0] else pd.Series(dtype=float)
+    out = {}
+    for controller, series in pivot.items():
+        out[controller] = (values_cell(series.to_numpy()), f"{targets.regret_pct(series.median(), best):.2f}",
+                           f"{ranks[controller]:.2f}")
+    return out
+
+
+def budget_ranking_section(runs: pd.DataFrame, objective: str, best: float, budgets: dict[str, int]) -> list[str]:
+    """The optimisers ranked at the paper's budget and at the long budget, side by side."""
+    costs = targets.objective_costs(runs, objective)
+    costs = costs[costs["track"].isin(budgets)]
+    by_track = {track: costs[(costs["track"] == track) & (costs["budget"] == budget)]
+                for track, budget in budgets.items()}
+    if sum(len(t) > 0 for t in by_track.values()) < 2:
+        return []
+    optimisers = by_track["main"]
+    optimisers = optimisers[optimisers["controller"].isin(by_track["long"]["controller"])]
+    columns = {track: _rank_columns(table if track == "long" else optimisers, best) for track, table in by_track.items()}
+    headers, lines = ["optimiser"], []
+    for track, budget in budgets.items():
+        n = by_track[track]["seed"].nunique()
+        headers += [f"cost at {budget:,} (n={n})", "regret %", "mean rank"]
+        pivot = (by_track[track] if track == "long" else optimisers).pivot_table(
+            index="seed", columns="controller", values="objective_cost").dropna()
+        stat, p, _ = stats.friedman(pivot)
+        lines.append(f"at {budget:,} evaluations chi2 = {stat:.1f}, p = {p_text(p)} ({pivot.shape[0]} seeds)")
+    order = sorted(columns["long"], key=lambda c: float(columns["long"][c][2]))
+    rows = [[plots.display_name(c), *[cell for track in budgets for cell in columns[track].get(c, ("-",) * 3)]]
+            for c in order]
+    return ["## Ranking at the paper's budget and at 10x", "", (
+        f"Objective `{objective}`: each optimiser's cost at the paper's budget (the main experiment) and with ten "
+        "times the evaluations (its own runs, not a prefix: PSO's schedules depend on the budget), median [IQR], the "
+        "regret of the median, and the mean rank over the seeds (1 = best). Friedman tests: " + "; ".join(lines) + "."),
+        "", markdown_table(headers, rows), ""]
