@@ -24,8 +24,8 @@ Choices (defaults of :class:`PPOConfig`):
 
 Models are saved under ``results/ppo/<action_type>-<config hash>/`` with the config that
 produced them and reused when the config matches. The hash covers the config and a digest of
-the code of ``thermal_env`` and ``baselines`` (``thermal_env.provenance.code_digest``): a change
-of the config, of the environment or of this training code retrains. An agent is trained in a
+the code of ``thermal_env`` and of this module (``thermal_env.provenance.code_digest``): a change
+of the config, of the environment or of this training code retrains; the other baselines do not. An agent is trained in a
 ``.partial`` directory that is renamed only when everything is saved, so an interrupted
 training is never taken for a finished agent.
 """
@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION, Scenario, evaluate_policy
+from thermal_env import DEFAULT_GAINS, MODES, REWARD_SCALE, VERSION, Scenario, evaluate_policy, simulate_policy
 from thermal_env.env import ACTION_TYPES, ThermalFOPDTEnv
 from thermal_env.provenance import code_digest
 
@@ -87,7 +87,7 @@ class PPOConfig:
     def as_dict(self) -> dict:
         data = dataclasses.asdict(self)
         data["env_version"] = VERSION
-        data["code"] = code_digest("thermal_env", "baselines")
+        data["code"] = code_digest("thermal_env", "baselines.ppo")
         return data
 
     def digest(self) -> str:
@@ -246,6 +246,13 @@ def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dic
     """Run the agent deterministically for one episode in ``mode``; the metrics of ``evaluate``."""
     config = agent.config
     return evaluate_policy(agent.act, mode, action_type=config.action_type, gains=np.array(config.base_gains),
+                           control_interval_s=config.control_interval_s, seed=config.seed)
+
+
+def agent_trajectory(agent: TrainedAgent, mode: str | Scenario = "nominal"):
+    """The agent's deterministic episode in ``mode`` as a :class:`thermal_env.Trajectory`."""
+    config = agent.config
+    return simulate_policy(agent.act, mode, action_type=config.action_type, gains=np.array(config.base_gains),
                            control_interval_s=config.control_interval_s, seed=config.seed)
 
 

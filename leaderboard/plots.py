@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from thermal_env import simulate
 from thermal_env.floors import full_heat_response
-from thermal_env.spec import DISTURBANCE_TIME_S, SETPOINT_C
+from thermal_env.spec import DISTURBANCE_TIME_S, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
            "runtime_ecdf", "display_name", "DISPLAY_NAMES"]
@@ -81,17 +81,28 @@ def runtime_ecdf(evaluations: np.ndarray, curves: dict[str, tuple[np.ndarray, in
     _save(fig, path)
 
 
-def responses(schemes: dict[str, np.ndarray], mode: str, path: Path, title: str) -> None:
-    """Temperature and heater of each gain set in ``mode``, on the transient; the full-heat bound dotted."""
+def responses(schemes: dict[str, np.ndarray | dict], mode: str, path: Path, title: str) -> None:
+    """Temperature and heater of each scheme in ``mode``, on the transient; the full-heat bound dotted.
+
+    A scheme is a gain set (simulated here) or a mapping mode -> {"y": ..., "u": ...} of a
+    recorded response (an RL agent's).
+    """
     fig, (top, bottom) = _figure(2, 1, figsize=(7.5, 5.5), sharex=True, height_ratios=(2, 1))
-    for i, (label, gains) in enumerate(schemes.items()):
-        traj = simulate(gains, mode)
+    t = np.arange(N_SAMPLES) * SAMPLE_TIME_S
+    for i, (label, scheme) in enumerate(schemes.items()):
+        if isinstance(scheme, dict):
+            if mode not in scheme:
+                continue
+            y, u = np.asarray(scheme[mode]["y"]), np.asarray(scheme[mode]["u"])
+        else:
+            traj = simulate(scheme, mode)
+            y, u = traj.y, traj.u
         style = "-" if i < 10 else "--"
-        top.plot(traj.t, traj.y, style, color=f"C{i % 10}", label=label, lw=1.3)
-        bottom.plot(traj.t, traj.u, style, color=f"C{i % 10}", lw=0.9)
+        top.plot(t, y, style, color=f"C{i % 10}", label=label, lw=1.3)
+        bottom.plot(t, u, style, color=f"C{i % 10}", lw=0.9)
     if mode != "disturbance":
         full = full_heat_response(mode)
-        top.plot(traj.t, np.minimum(full, SETPOINT_C), "k:", lw=1, label="fastest possible (full heat)")
+        top.plot(t, np.minimum(full, SETPOINT_C), "k:", lw=1, label="fastest possible (full heat)")
         top.set_xlim(0, 300)  # the transient: every scheme is in the band well before 300 s
     else:
         for ax in (top, bottom):

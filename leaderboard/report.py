@@ -63,7 +63,7 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
                       for i, (m, a, b) in enumerate(zip(med, q1, q3, strict=True))]
     pd.DataFrame(conv_rows).to_csv(out / "convergence_median.csv", index=False)
 
-    files = _figures(runs, histories, histories_arr, out)
+    files = _figures(runs, histories, histories_arr, out, records)
     files.update(_cd_figure(runs, out))
     budget_views = _budget_views(records, every_run, known, config, out, files)
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views))
@@ -90,7 +90,7 @@ def _budget_views(records, every_run, known, config, out: Path, files: dict[str,
     return md + views.fixed_target_section(objective, best, tracks, figure)
 
 
-def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
+def _figures(runs, histories, histories_arr, out: Path, records: list[dict]) -> dict[str, Path]:
     files = {}
     floor = physical_floor("nominal")["itae"]
     nominal_ok = main_experiment(runs)
@@ -106,7 +106,7 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
         landing = {c: g[[f"gain_{n}" for n in GAIN_NAMES]].to_numpy() for c, g in optimizers_ok.groupby("controller")}
         files["gains"] = out / "gain_landing.png"
         plots.gain_landing(landing, *GainSet.bounds(), GAIN_NAMES, files["gains"])
-    schemes = _response_schemes(runs, nominal_ok)
+    schemes = _response_schemes(runs, nominal_ok, records)
     if schemes:
         for mode, name, title in (("nominal", "step_nominal.png", "Step responses (median runs), nominal: the transient"),
                                   ("disturbance", "disturbance.png", "20 % load loss at 400 s (median runs)"),
@@ -124,8 +124,9 @@ def _figures(runs, histories, histories_arr, out: Path) -> dict[str, Path]:
     return files
 
 
-def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame) -> dict[str, np.ndarray]:
-    """The paper's schemes A-E, the best tuning rule and the best reference optimiser: their gain sets."""
+def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame, records: list[dict]) -> dict[str, np.ndarray | dict]:
+    """The paper's schemes A-E, the best tuning rule and the best reference optimiser (their gain
+    sets), and the best RL agent (its recorded responses)."""
     schemes = {}
     for letter, controller in paper.SCHEMES.items():
         if (nominal_ok["controller"] == controller).any():
@@ -138,6 +139,10 @@ def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame) -> dict[str,
         if len(pool):
             best = pool.idxmin()
             schemes[f"{what}: {plots.display_name(best)}"] = run_gains(median_run(runs, best))
+    agents = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "ppo" and r.get("trajectories")]
+    if agents:
+        best = min(agents, key=lambda r: r["metrics"]["nominal"]["cost"])
+        schemes[f"best RL agent: {plots.display_name(best['spec']['label'])}"] = best["trajectories"]
     return schemes
 
 

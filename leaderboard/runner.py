@@ -54,6 +54,10 @@ OBJECTIVES = {**{mode: (mode,) for mode in MODES}, "robust": ("nominal", "distur
 #: (10x the paper's budget) or the long searches of the best-known costs.
 TRACKS = ("main", "beta", "long", "best_known")
 
+#: The modes of the step-response figures: a PPO record holds its agent's response in each
+#: (an agent, unlike a gain set, cannot be re-simulated from the record).
+RESPONSE_MODES = ("nominal", "disturbance", "composite")
+
 #: How often a broken local process pool is replaced before the leaderboard gives up.
 MAX_POOL_RESTARTS = 3
 
@@ -159,8 +163,10 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
         with GLOBAL_RANDOM_LOCK:
             agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=progress)
             metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
+            trajectories = {mode: ppo.agent_trajectory(agent, mode) for mode in RESPONSE_MODES}
         gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
         return {"gains": gains.tolist(), "metrics": metrics,
+                "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()},
                 "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": agent.directory.name}}
     raise ValueError(f"unknown run kind {spec.kind!r}")
 

@@ -14,6 +14,8 @@ from thermal_env import (
     Scenario,
     evaluate,
     evaluate_policy,
+    simulate,
+    simulate_policy,
 )
 from thermal_env.spec import N_SAMPLES
 
@@ -105,3 +107,18 @@ def test_evaluate_policy_takes_plain_callables_and_calls_reset():
     assert bang.resets == 1 and np.isfinite(metrics["cost"]) and "peak_deviation" not in metrics
     with pytest.raises(ValueError, match="policy must be callable"):
         evaluate_policy(42)
+
+
+def test_simulate_policy_records_what_simulate_records():
+    traj = simulate_policy(FuzzyPIDPolicy(TUNED), "disturbance", gains=TUNED)
+    reference = simulate(TUNED, "disturbance")
+    for name in ("t", "y", "u", "e", "kp", "ki", "kd"):
+        assert np.array_equal(getattr(traj, name), getattr(reference, name)), name
+    assert traj.metrics == reference.metrics
+
+    def heater(obs):
+        return np.array([0.2], dtype=np.float32)  # 120 heater units, held
+
+    traj = simulate_policy(heater, "nominal", action_type="heater", control_interval_s=1.0)
+    assert np.allclose(traj.u, 120.0) and traj.metrics == evaluate_policy(heater, "nominal", action_type="heater",
+                                                                           control_interval_s=1.0)

@@ -85,4 +85,4 @@ def test_an_interrupted_training_is_never_cached(tmp_path, monkeypatch):
 def test_the_agent_key_holds_the_code_digest():
     from thermal_env.provenance import code_digest
 
-    assert TINY_CONFIG.as_dict()["code"] == code_digest("thermal_env", "baselines")
+    assert TINY_CONFIG.as_dict()["code"] == code_digest("thermal_env", "baselines.ppo")

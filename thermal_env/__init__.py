@@ -10,7 +10,7 @@ from .fuzzy import fuzzy_infer
 from .gains import DEFAULT_GAINS, GAIN_NAMES, GainSet
 from .loop import ClosedLoop
 from .policy import FuzzyPIDPolicy
-from .rollout import evaluate_policy
+from .rollout import evaluate_policy, simulate_policy
 from .scenario import COMPOSITE_PLANT, NOMINAL_PLANT, SCENARIOS, Drift, PlantParams, Scenario, as_scenario
 from .spec import MODES, N_SAMPLES, VERSION
 
@@ -46,4 +46,5 @@ __all__ = [
     "metric_names",
     "physical_floor",
     "simulate",
+    "simulate_policy",
 ]

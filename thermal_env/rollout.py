@@ -5,11 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from .env import ThermalFOPDTEnv
-from .scenario import Scenario
-from .spec import SAMPLE_TIME_S
+import numpy as np
 
-__all__ = ["evaluate_policy"]
+from .env import ThermalFOPDTEnv
+from .evaluate import Trajectory
+from .scenario import Scenario
+from .spec import N_SAMPLES, SAMPLE_TIME_S
+
+__all__ = ["evaluate_policy", "simulate_policy"]
 
 
 def evaluate_policy(
@@ -55,10 +58,33 @@ def evaluate_policy(
     >>> evaluate_policy(FuzzyPIDPolicy(DEFAULT_GAINS), "composite", gains=DEFAULT_GAINS) == evaluate(DEFAULT_GAINS, "composite")
     True
     """
+    return _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, record=False)[0]
+
+
+def simulate_policy(
+    policy: Callable[[Any], Any],
+    mode: str | Scenario = "nominal",
+    *,
+    action_type: str = "gains",
+    gains=None,
+    control_interval_s: float = SAMPLE_TIME_S,
+    noise_std_c: float = 0.0,
+    seed: int | None = 0,
+) -> Trajectory:
+    """Roll ``policy`` through one episode as :func:`evaluate_policy` does; its :class:`Trajectory`.
+
+    The arguments are :func:`evaluate_policy`'s; the trajectory holds every 0.1 s sample and
+    the metrics, like :func:`~thermal_env.simulate` for a gain set.
+    """
+    metrics, loop = _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, record=True)
+    return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **loop.trajectory())
+
+
+def _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, *, record: bool):
     if not callable(policy):
         raise ValueError(f"policy must be callable (observation -> action), got {policy!r}")
     env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
-                          noise_std_c=noise_std_c)
+                          noise_std_c=noise_std_c, render_mode="rgb_array" if record else None)
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
@@ -66,4 +92,4 @@ def evaluate_policy(
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs))
         if terminated or truncated:
-            return info["metrics"]
+            return info["metrics"], env._loop  # the recording ClosedLoop, when record
