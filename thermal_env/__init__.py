@@ -5,6 +5,7 @@ import gymnasium as _gym
 from .controller import FuzzyPIDController
 from .env import REWARD_SCALE, ThermalFOPDTEnv
 from .evaluate import METRIC_NAMES, Trajectory, evaluate, evaluate_batch, metric_names, simulate
+from .families import scenario_family
 from .floors import physical_floor
 from .fuzzy import fuzzy_infer
 from .gains import DEFAULT_GAINS, GAIN_NAMES, GainSet
@@ -45,6 +46,7 @@ __all__ = [
     "fuzzy_infer",
     "metric_names",
     "physical_floor",
+    "scenario_family",
     "simulate",
     "simulate_policy",
 ]
