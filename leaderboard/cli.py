@@ -229,6 +229,7 @@ def _leaderboard_plan(args: argparse.Namespace):
     if args.dask_scheduler is not None and args.jobs is not None:
         raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
     long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "10"))
+    robust_seeds = [] if args.robust_seeds == "0" else _seed_list(args.robust_seeds or ("2" if args.quick else "10"))
     long_budget = 10 * args.budget if args.long_budget is None else args.long_budget
     best_known_budget = (3000 if args.quick else 50_000) if args.best_known_budget is None else args.best_known_budget
     for name, value in (("--long-budget", long_budget), ("--best-known-budget", best_known_budget)):
@@ -239,10 +240,11 @@ def _leaderboard_plan(args: argparse.Namespace):
     specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
                         include_baselines=not args.no_baselines, include_ppo=not args.no_ppo, ppo_timesteps=ppo_steps,
                         include_beta=not args.no_beta, long_seeds=long_seeds, long_budget=long_budget,
-                        best_known_budget=best_known_budget)
+                        best_known_budget=best_known_budget, robust_seeds=robust_seeds,
+                        include_references=not args.no_references)
     return specs, {"seeds": len(seeds), "budget": args.budget, "objective": args.objective,
                    "long_seeds": len(long_seeds) if long_budget else 0, "long_budget": long_budget,
-                   "best_known_budget": best_known_budget}
+                   "best_known_budget": best_known_budget, "robust_seeds": len(robust_seeds)}
 
 
 def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
@@ -285,7 +287,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a registered optimiser, see 'thermal-bench optimizers' (default: lmpso)")
     tu.add_argument("--seed", type=int, default=0, help="the optimiser's seed, >= 0 (default: 0)")
     tu.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
-                    help="nominal (the paper's cost) or robust (mean cost of nominal, disturbance, composite)")
+                    help="a mode's cost (nominal: the paper's) or robust (mean cost over the robust track's 16 "
+                         "training scenarios)")
     tu.add_argument("--budget", type=int, default=600, help="objective evaluations (default: 600, the paper's)")
     tu.add_argument("--json", action="store_true", help="print JSON instead of a table")
     tu.set_defaults(func=cmd_tune)
@@ -298,12 +301,15 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--seeds", help="number of seeds (default 30; 3 with --quick) or a list like 0,3,7")
     lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
     lb.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
-                    help="what the optimisers tune for: nominal or robust (default: nominal)")
+                    help="what the main experiment's optimisers tune for: a mode or robust (default: nominal)")
     lb.add_argument("--long-budget", type=int,
                     help="evaluations of the long-budget ranking runs (default: 10x --budget; 0 leaves them out)")
     lb.add_argument("--long-seeds", help="seeds of the long-budget runs (default 10; 1 with --quick) or a list")
     lb.add_argument("--best-known-budget", type=int,
                     help="evaluations of each best-known search (default 50000; 3000 with --quick; 0 leaves them out)")
+    lb.add_argument("--robust-seeds", help="seeds of the robust track's optimiser runs (default 10; 2 with --quick), "
+                                           "a list, or 0 to leave them out")
+    lb.add_argument("--no-references", action="store_true", help="leave out the Smith predictor and the MPC")
     lb.add_argument("--optimizers", help="comma-separated subset of optimizers.available() (default: all)")
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")

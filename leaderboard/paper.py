@@ -46,9 +46,10 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
     return out
 
 
-def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
-    """The leaderboard's section on the paper's claims."""
-    return ["## What the paper claims, and what holds here", "", *[f"- {line}" for line in claims(runs, nominal)], ""]
+def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame, extra: list[str] = ()) -> list[str]:
+    """The leaderboard's section on the paper's claims; ``extra``: further lines (the robust track's)."""
+    lines = [*claims(runs, nominal), *extra]
+    return ["## What the paper claims, and what holds here", "", *[f"- {line}" for line in lines], ""]
 
 
 def beta_section(runs: pd.DataFrame) -> list[str]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import optimizers
 from baselines import available as baseline_names
+from baselines.model_based import REFERENCES
 from thermal_env import MODES
 
 from .runner import OBJECTIVES, RunSpec
@@ -37,14 +38,17 @@ BEST_KNOWN_SEARCHES = (("best_known[cmaes_ipop]", "cmaes", (("restarts", "ipop")
 def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
                 include_baselines: bool = True, include_ppo: bool = True, ppo_timesteps: int | None = None,
                 include_beta: bool = True, long_seeds: list[int] = (), long_budget: int = 0,
-                best_known_budget: int = 0) -> list[RunSpec]:
+                best_known_budget: int = 0, robust_seeds: list[int] = (), include_references: bool = True
+                ) -> list[RunSpec]:
     """Every run of a leaderboard, longest first (so that parallel workers finish together).
 
     The main experiment (every optimiser over ``seeds`` with ``budget`` evaluations), the LMPSO
     beta variants, the baselines and the PPO agents; with ``long_budget``, every optimiser again
     over ``long_seeds`` with that budget (the fixed-budget ranking at 10x the paper's budget);
     with ``best_known_budget``, the long searches of the best-known cost of ``objective`` and of
-    every mode (:data:`BEST_KNOWN_SEARCHES`, seed 0).
+    every mode (:data:`BEST_KNOWN_SEARCHES`, seed 0); with ``robust_seeds``, every optimiser
+    tuned on the robust track's training scenarios (``objective="robust"``); and the model-based
+    references (Smith predictor, MPC), which have no seed.
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {tuple(OBJECTIVES)}, got {objective!r}")
@@ -52,7 +56,10 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     unknown = [n for n in names if n not in optimizers.available()]
     if unknown:
         raise ValueError(f"unknown optimisers {unknown}; available: {optimizers.available()}")
+    scored = bool(robust_seeds)  # the robust track scores every controller on its test set
     specs = []
+    if include_references:
+        specs += [RunSpec("reference", name, name, robust_scores=scored) for name in REFERENCES]
     if best_known_budget:
         objectives = dict.fromkeys([objective, *MODES])
         specs += [RunSpec("optimizer", name, label, 0, best_known_budget, target, options, track="best_known")
@@ -60,13 +67,16 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     if long_budget:
         specs += [RunSpec("optimizer", name, name, seed, long_budget, objective, track="long")
                   for seed in long_seeds for name in names]
-    specs += [RunSpec("optimizer", name, name, seed, budget, objective) for name in names for seed in seeds]
+    specs += [RunSpec("optimizer", name, name, seed, budget, "robust", track="robust", robust_scores=True)
+              for seed in robust_seeds for name in names]
+    specs += [RunSpec("optimizer", name, name, seed, budget, objective, robust_scores=scored)
+              for name in names for seed in seeds]
     if include_beta and "lmpso" in names:
         specs += [RunSpec("optimizer", "lmpso", beta_label(beta), seed, budget, objective,
                           (("beta", beta), ("steps", "stable")), track="beta")
                   for beta in BETAS for seed in seeds]
     if include_baselines:
-        specs += [RunSpec("baseline", name, name) for name in baseline_names()]
+        specs += [RunSpec("baseline", name, name, robust_scores=scored) for name in baseline_names()]
     if include_ppo:
         from baselines.ppo import default_config
 

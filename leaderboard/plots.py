@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from thermal_env import simulate
+from thermal_env import as_scenario, simulate
 from thermal_env.floors import full_heat_response
-from thermal_env.spec import DISTURBANCE_TIME_S, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C
+from thermal_env.spec import N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
-           "runtime_ecdf", "display_name", "DISPLAY_NAMES"]
+           "runtime_ecdf", "test_cost_distributions", "cost_vs_ms",
+           "display_name", "DISPLAY_NAMES"]
 
 #: How the figures name the controllers.
 DISPLAY_NAMES = {
@@ -25,7 +26,7 @@ DISPLAY_NAMES = {
     "ziegler_nichols": "Ziegler-Nichols PID", "cohen_coon": "Cohen-Coon PID", "simc": "SIMC PI", "amigo": "AMIGO PID",
     "itae_setpoint": "ITAE-rule PID", "empirical_fuzzy": "empirical fuzzy PID", "ppo_gains": "PPO (gains)",
     "ppo_heater": "PPO (heater)", "best_known[cmaes_ipop]": "IPOP-CMA-ES (long search)",
-    "best_known[de]": "DE (long search)",
+    "best_known[de]": "DE (long search)", "smith_predictor": "Smith predictor (PI)", "mpc": "MPC",
 }
 _COST_LABEL = "cost J = ITAE + 1e-3 ISU"
 _HEATER_LABEL = "heater command u (heater units, 0-200)"
@@ -81,12 +82,16 @@ def runtime_ecdf(evaluations: np.ndarray, curves: dict[str, tuple[np.ndarray, in
     _save(fig, path)
 
 
-def responses(schemes: dict[str, np.ndarray | dict], mode: str, path: Path, title: str) -> None:
-    """Temperature and heater of each scheme in ``mode``, on the transient; the full-heat bound dotted.
+def responses(schemes: dict[str, np.ndarray | dict], mode, path: Path, title: str,
+              xlim: tuple[float, float] | None = None) -> None:
+    """Temperature and heater of each scheme in ``mode`` (a mode name or a Scenario).
 
     A scheme is a gain set (simulated here) or a mapping mode -> {"y": ..., "u": ...} of a
-    recorded response (an RL agent's).
+    recorded response (an RL agent's, a model-based controller's). Without a load step: the
+    transient (0-300 s) and the full-heat bound; with one: its onset marked, the response after
+    300 s. ``xlim`` overrides the window.
     """
+    scenario = as_scenario(mode)
     fig, (top, bottom) = _figure(2, 1, figsize=(7.5, 5.5), sharex=True, height_ratios=(2, 1))
     t = np.arange(N_SAMPLES) * SAMPLE_TIME_S
     for i, (label, scheme) in enumerate(schemes.items()):
@@ -100,24 +105,56 @@ def responses(schemes: dict[str, np.ndarray | dict], mode: str, path: Path, titl
         style = "-" if i < 10 else "--"
         top.plot(t, y, style, color=f"C{i % 10}", label=label, lw=1.3)
         bottom.plot(t, u, style, color=f"C{i % 10}", lw=0.9)
-    if mode != "disturbance":
+    if not scenario.has_disturbance:
         full = full_heat_response(mode)
         top.plot(t, np.minimum(full, SETPOINT_C), "k:", lw=1, label="fastest possible (full heat)")
-        top.set_xlim(0, 300)  # the transient: every scheme is in the band well before 300 s
+        top.set_xlim(*(xlim or (0, 300)))  # the transient: every scheme is in the band well before 300 s
     else:
+        onset = scenario.load_time_s
+        share = -scenario.load_step * scenario.plant.gain / SETPOINT_C
         for ax in (top, bottom):
-            ax.axvline(DISTURBANCE_TIME_S, color="0.5", ls="--", lw=0.8)
-        top.annotate("20 % load loss", (DISTURBANCE_TIME_S, SETPOINT_C + 9), xytext=(6, 0), textcoords="offset points",
-                     fontsize=8, color="0.3")
-        top.set_ylim(SETPOINT_C - 12, SETPOINT_C + 12)
-        top.set_xlim(300, 1000)
+            ax.axvline(onset, color="0.5", ls="--", lw=0.8)
+        top.annotate(f"{100 * share:.0f} % load loss", (onset, SETPOINT_C + 9), xytext=(6, 0),
+                     textcoords="offset points", fontsize=8, color="0.3")
+        if xlim is None:
+            top.set_ylim(SETPOINT_C - 12, SETPOINT_C + 12)
+        top.set_xlim(*(xlim or (300, 1000)))
     top.axhline(SETPOINT_C, color="0.5", lw=0.8)
     top.axhspan(0.98 * SETPOINT_C, 1.02 * SETPOINT_C, color="0.85", alpha=0.5, label="2 % band")
     top.set_ylabel("temperature rise y (degC)")
-    top.set_title(title)
+    top.set_title(title, fontsize=9)
     top.legend(fontsize=7, loc="lower right")
     bottom.set_ylabel(_HEATER_LABEL, fontsize=8)
     bottom.set_xlabel("time (s)")
+    _save(fig, path)
+
+
+def test_cost_distributions(costs: dict[str, np.ndarray], order: list[str], path: Path) -> None:
+    """Box plots of each entry's test-set costs (its median run's 200 scenarios), best first."""
+    order = [k for k in order if k in costs]
+    fig, ax = _figure(figsize=(8.5, 4.8))
+    ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True)
+    ax.set_yscale("log")
+    ax.set_ylabel(f"test-set {_COST_LABEL}", fontsize=8)
+    ax.set_title("Held-out test set (200 perturbed plants): each controller's median run", fontsize=10)
+    ax.tick_params(axis="x", labelrotation=60, labelsize=7)
+    _save(fig, path)
+
+
+def cost_vs_ms(points: dict[str, tuple[np.ndarray, np.ndarray, str]], path: Path) -> None:
+    """Nominal cost against the maximum sensitivity Ms, one marker per run."""
+    fig, ax = _figure(figsize=(7.5, 4.6))
+    for i, (label, (ms, cost, kind)) in enumerate(sorted(points.items())):
+        marker = "o" if kind == "optimizer" else "*"
+        ax.scatter(ms, cost, s=14 if kind == "optimizer" else 90, marker=marker, color=f"C{i % 10}",
+                   label=display_name(label), alpha=0.75)
+    ax.axvspan(1.2, 2.0, color="0.9", label="usual design range of Ms")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("maximum sensitivity Ms (linearised at the set-point, nominal plant)")
+    ax.set_ylabel(f"nominal {_COST_LABEL}", fontsize=8)
+    ax.set_title("Robustness against performance: every run of the main experiment", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
     _save(fig, path)
 
 

@@ -14,7 +14,7 @@ import pandas as pd
 
 from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
-from . import paper, plots, stats, targets, views
+from . import paper, plots, robust_report, stats, targets, views
 from .plan import SENSITIVITY_BETAS, beta_label
 from .tables import (
     TABLE_METRICS,
@@ -66,9 +66,24 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
     files = _figures(runs, histories, histories_arr, out, records)
     files.update(_cd_figure(runs, out))
     budget_views = _budget_views(records, every_run, known, config, out, files)
-    (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views))
+    robust_views = _robust_views(records, every_run, out, files)
+    (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views, robust_views))
     return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", "best_known": out / "best_known.csv",
             **files}
+
+
+def _robust_views(records, every_run, out: Path, files: dict[str, Path]) -> dict[str, list[str]]:
+    """The robust track's section and claims line, the margins section, and their figures."""
+    table = robust_report.robust_table(every_run)
+    paired = robust_report.robust_comparisons(every_run) if not table.empty else pd.DataFrame()
+    files.update(robust_report.robust_figures(every_run, records, table, out))
+    if robust_report.margins_figure(every_run, out / "cost_vs_ms.png"):
+        files["cost_vs_ms"] = out / "cost_vs_ms.png"
+    if not table.empty:
+        table.to_csv(out / "robust.csv", index=False)
+    return {"section": robust_report.robust_section(every_run, table, paired),
+            "claims": robust_report.robust_claim_lines(table, paired),
+            "margins": robust_report.margins_section(every_run)}
 
 
 def _budget_views(records, every_run, known, config, out: Path, files: dict[str, Path]) -> list[str]:
@@ -164,13 +179,13 @@ def _cd_figure(runs: pd.DataFrame, out: Path) -> dict[str, Path]:
 
 
 def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict, files: dict[str, Path],
-              budget_views: list[str]) -> str:
+              budget_views: list[str], robust_views: dict[str, list[str]]) -> str:
     md = _header_section(runs, config)
     if "nominal" in tables:
-        md += paper.claims_section(runs, tables["nominal"])
+        md += paper.claims_section(runs, tables["nominal"], robust_views["claims"])
     for mode, table in tables.items():
         md += _mode_section(runs, mode, table)
-    md += budget_views
+    md += robust_views["section"] + robust_views["margins"] + budget_views
     md += paper.beta_section(runs)
     md += paper.table3_section(runs)
     md += _failed_section(runs)
@@ -206,7 +221,7 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
                f"{as_scenario(mode).load_time_s:g} s before the load step (SPEC section 5); the load step's own "
                "response is in the peak-deviation and recovery columns.", ""]
     reference = table["reference"].iloc[0] if len(table) else "lmpso"
-    headers = ["rank", "controller", "kind", "n", "cost", "regret %", "ITAE", "settling time s", "overshoot %"]
+    headers = ["rank", "controller", "kind", "n", "cost", "regret %", "ITAE", "settling time s", "overshoot %", "Ms"]
     if disturbance:
         headers += ["peak deviation degC", "recovery s"]
     headers += ["ITAE / floor", "settling / floor", f"p vs {reference.upper()} (Wilcoxon, Holm)",
@@ -217,6 +232,7 @@ def _mode_section(runs: pd.DataFrame, mode: str, table: pd.DataFrame) -> list[st
                  r["kind"], str(r["n"])]
         cells += [summary_cell(r, "cost"), f"{r['regret_pct']:.2f}"]
         cells += [summary_cell(r, m) for m in TABLE_METRICS if m != "cost"]
+        cells.append("n/a" if not np.isfinite(r["ms_median"]) else f"{r['ms_median']:.2f}")
         if disturbance:
             cells += [summary_cell(r, "peak_deviation"), summary_cell(r, "recovery_time_s")]
         cells += [f"{r['itae_floor_ratio']:.2f}", f"{r['settling_floor_ratio']:.2f}", p_text(r["p_vs_ref_holm"])]

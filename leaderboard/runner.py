@@ -41,18 +41,21 @@ import numpy as np
 import thermal_env
 from thermal_env import MODES, evaluate, evaluate_batch
 
+from .robust import gain_set_scores, scores, training_set
 from .store import RunStore, provenance, run_key
 
 __all__ = ["RunSpec", "execute_run", "run_all", "Outcome", "RunnerError", "Interrupted", "OBJECTIVES",
            "TRACKS", "MAX_POOL_RESTARTS"]
 
-#: The objectives an optimiser can tune for: the cost in one mode (the paper's is ``nominal``), or
-#: ``robust``, the mean cost over the three modes of the paper (nominal, disturbance, composite).
-OBJECTIVES = {**{mode: (mode,) for mode in MODES}, "robust": ("nominal", "disturbance", "composite")}
+#: The objectives an optimiser can tune for, as the scenarios whose mean cost it minimises: the
+#: cost in one mode (the paper's is ``nominal``), or ``robust``, the mean cost over the robust
+#: track's 16 training scenarios (``leaderboard.robust``).
+OBJECTIVES = {**{mode: (mode,) for mode in MODES}, "robust": training_set()}
 
 #: What a run is for: the main experiment, the Levy-index sensitivity, the long-budget ranking
-#: (10x the paper's budget) or the long searches of the best-known costs.
-TRACKS = ("main", "beta", "long", "best_known")
+#: (10x the paper's budget), the long searches of the best-known costs, or the robust track
+#: (optimisers tuned on the training scenarios).
+TRACKS = ("main", "robust", "beta", "long", "best_known")
 
 #: The modes of the step-response figures: a PPO record holds its agent's response in each
 #: (an agent, unlike a gain set, cannot be re-simulated from the record).
@@ -66,14 +69,15 @@ MAX_POOL_RESTARTS = 3
 class RunSpec:
     """One run of the leaderboard."""
 
-    kind: str  # "optimizer", "baseline" or "ppo"
-    name: str  # optimiser name, baseline name, or PPO action type
+    kind: str  # "optimizer", "baseline", "reference" (model-based) or "ppo"
+    name: str  # optimiser name, baseline or reference name, or PPO action type
     label: str  # the controller's name in the tables
     seed: int = 0
     budget: int = 0  # evaluations (optimisers) or training steps (PPO)
     objective: str = "nominal"
     options: tuple = field(default_factory=tuple)  # (key, value) pairs for the optimiser
     track: str = "main"  # one of TRACKS
+    robust_scores: bool = False  # also score the controller on the robust track's training and test sets
 
     def key(self) -> str:
         """The run key: a hash of the spec, the library versions and the code (``store.run_key``)."""
@@ -108,10 +112,20 @@ class Outcome:
 
 def objective_function(objective: str, workers: int | None = None):
     """The batch objective of ``objective``: (n, 8) gain sets -> (n,) costs, on ``workers`` threads."""
-    modes = OBJECTIVES[objective]
-    if len(modes) == 1:
-        return lambda X: evaluate_batch(X, modes[0], workers=workers)["cost"]
-    return lambda X: np.mean([evaluate_batch(X, mode, workers=workers)["cost"] for mode in modes], axis=0)
+    scenarios = OBJECTIVES[objective]
+    if len(scenarios) == 1:
+        return lambda X: evaluate_batch(X, scenarios[0], workers=workers)["cost"]
+    return lambda X: np.mean([evaluate_batch(X, s, workers=workers)["cost"] for s in scenarios], axis=0)
+
+
+def _gain_set_analysis(gains: np.ndarray, robust_scores: bool) -> dict:
+    """What a gain-set run records besides its metrics: its margins, and its robust-track scores."""
+    from thermal_env.margins import linearised_pid, pid_margins
+
+    analysis = {"margins": pid_margins(*linearised_pid(gains)).as_dict()}
+    if robust_scores:
+        analysis["robust"] = gain_set_scores(gains)
+    return analysis
 
 
 def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = None, progress: bool = False,
@@ -146,13 +160,17 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
         result = opt.minimize(objective_function(spec.objective, workers), spec.budget)
         gains = result.x
         metrics = {mode: evaluate(gains, mode) for mode in MODES}
+        analysis = _gain_set_analysis(gains, spec.robust_scores) if spec.track in ("main", "robust") else {}
         return {"gains": gains.tolist(), "metrics": metrics, "history": result.history.tolist(), "popsize": opt.popsize,
-                "info": _json_ready(result.info)}
+                "info": _json_ready(result.info), **analysis}
     if spec.kind == "baseline":
         import baselines
 
         gains = baselines.get(spec.name).to_array()
-        return {"gains": gains.tolist(), "metrics": {mode: evaluate(gains, mode) for mode in MODES}}
+        return {"gains": gains.tolist(), "metrics": {mode: evaluate(gains, mode) for mode in MODES},
+                **_gain_set_analysis(gains, spec.robust_scores)}
+    if spec.kind == "reference":
+        return _reference_record(spec.name, spec.robust_scores)
     if spec.kind == "ppo":
         from baselines import ppo
         from optimizers.isolation import GLOBAL_RANDOM_LOCK
@@ -162,13 +180,32 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
         # that holds a private global state (optimizers.isolation).
         with GLOBAL_RANDOM_LOCK:
             agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=progress)
-            metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
             trajectories = {mode: ppo.agent_trajectory(agent, mode) for mode in RESPONSE_MODES}
+            metrics = {mode: trajectories[mode].metrics if mode in trajectories else ppo.evaluate_agent(agent, mode)
+                       for mode in MODES}
         gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
         return {"gains": gains.tolist(), "metrics": metrics,
                 "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()},
                 "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": agent.directory.name}}
     raise ValueError(f"unknown run kind {spec.kind!r}")
+
+
+def _reference_record(name: str, robust_scores: bool) -> dict:
+    """A model-based reference controller in every mode, on the robust track, and its responses."""
+    from baselines import model_based
+
+    def episode(scenario, simulate: bool = False):
+        policy, interval = model_based.reference_policy(name)
+        run = thermal_env.simulate_policy if simulate else thermal_env.evaluate_policy
+        return run(policy, scenario, action_type="heater", control_interval_s=interval)
+
+    trajectories = {mode: episode(mode, simulate=True) for mode in RESPONSE_MODES}
+    metrics = {mode: trajectories[mode].metrics if mode in trajectories else episode(mode) for mode in MODES}
+    record = {"gains": [float("nan")] * 8, "metrics": metrics,
+              "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()}}
+    if robust_scores:
+        record["robust"] = scores(lambda scenario: episode(scenario)["cost"])
+    return record
 
 
 def ppo_config(spec: RunSpec):

@@ -6,7 +6,7 @@ file, then a rename), so a run is stored whole or not at all. The run key is a h
 * the run's spec (kind, name, seed, budget, objective, options),
 * the versions of every library in :data:`thermal_env.provenance.LIBRARIES`,
 * a digest of the code the run executes (:func:`thermal_env.provenance.code_digest`):
-  ``thermal_env`` and ``leaderboard.runner`` always, ``optimizers`` for optimiser runs (and the
+  ``thermal_env``, ``leaderboard.runner`` and ``leaderboard.robust`` always, ``optimizers`` for optimiser runs (and the
   module of a plug-in optimiser defined elsewhere), ``baselines`` for baselines and PPO.
 
 So a changed library version or a changed line of that code gives new keys, and the runs are
@@ -31,7 +31,7 @@ _REQUIRED = ("key", "spec", "status", "error")
 
 def code_modules(spec) -> tuple[str, ...]:
     """The modules and packages whose code shapes the result of ``spec``."""
-    modules = ["thermal_env", "leaderboard.runner"]
+    modules = ["thermal_env", "leaderboard.runner", "leaderboard.robust"]
     if spec.kind == "optimizer":
         import optimizers
 

@@ -14,9 +14,14 @@ from . import stats
 from .runner import TRACKS
 from .store import spec_hash
 
-__all__ = ["runs_table", "mode_table", "comparisons", "TABLE_METRICS", "COMPARISON_COLUMNS"]
+__all__ = ["runs_table", "mode_table", "comparisons", "TABLE_METRICS", "COMPARISON_COLUMNS", "ROBUST_COLUMNS",
+           "MARGIN_COLUMNS"]
 
 TABLE_METRICS = ("cost", "itae", "settling_time_s", "overshoot_pct")
+#: The robust-track scores of a run (``robust.scores``), as ``robust_<name>`` columns of runs.csv.
+ROBUST_COLUMNS = ("train_mean", "test_mean", "test_cvar20", "test_worst", "generalisation_gap")
+#: The stability margins of a run's linear form on the nominal plant (``thermal_env.margins``).
+MARGIN_COLUMNS = ("ms", "gain_margin", "phase_margin_deg", "delay_margin_s")
 
 
 def runs_table(records: list[dict]) -> pd.DataFrame:
@@ -41,15 +46,19 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
         gains = rec.get("gains") or [math.nan] * 8
         last, escape = (stats.convergence_measures(rec["history"], rec["popsize"]) if rec.get("history") and "popsize" in rec
                         else (math.nan, math.nan))
+        robust = rec.get("robust") or {}
+        margins = rec.get("margins") or {}
         tail = {**{f"gain_{n}": g for n, g in zip(GAIN_NAMES, gains, strict=True)},
                 "last_improvement_eval": last, "stall_escape_rate": escape,
+                **{f"robust_{k}": robust.get(k, math.nan) for k in ROBUST_COLUMNS},
+                **{k: margins.get(k, math.nan) for k in MARGIN_COLUMNS},
                 "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
                 "config_hash": spec_hash(spec)}
         for mode in MODES:
             metrics = (rec.get("metrics") or {}).get(mode, {})
             rows.append({**base, "mode": mode, **{m: metrics.get(m, math.nan) for m in METRIC_NAMES}, **tail})
     table = pd.DataFrame(rows)
-    order = {"optimizer": 0, "baseline": 1, "ppo": 2}
+    order = {"optimizer": 0, "baseline": 1, "reference": 2, "ppo": 3}
     table["_kind"] = table["kind"].map(order)
     table["_track"] = table["track"].map({t: i for i, t in enumerate(TRACKS)})
     table["_mode"] = table["mode"].map({m: i for i, m in enumerate(MODES)})
@@ -150,7 +159,7 @@ def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso",
         good = group[group["status"] == "ok"]
         row = {"mode": mode, "controller": controller, "kind": group["kind"].iloc[0], "n": len(good),
                "n_failed": int((group["status"] != "ok").sum())}
-        for metric in (*TABLE_METRICS, "peak_deviation", "recovery_time_s"):
+        for metric in (*TABLE_METRICS, "peak_deviation", "recovery_time_s", "ms"):
             med, q1, q3 = stats.summarise(good[metric].to_numpy())
             row[f"{metric}_median"], row[f"{metric}_q1"], row[f"{metric}_q3"] = med, q1, q3
         row["regret_pct"] = (row["cost_median"] / best_known_cost - 1.0) * 100.0

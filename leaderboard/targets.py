@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .runner import OBJECTIVES
+from thermal_env import MODES
 
 __all__ = ["TARGET_FACTORS", "objective_costs", "best_known", "regret_pct", "runtimes", "expected_running_time",
            "runtime_ecdf"]
@@ -30,20 +30,26 @@ TARGET_FACTORS = (1.50, 1.20, 1.10, 1.05, 1.02)
 
 
 def objective_costs(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
-    """The cost of every successful gain-set run on ``objective`` (the mean over its modes).
+    """The cost of every successful gain-set run on ``objective``: a mode's cost, or ``robust``'s
+    training mean (``robust_train_mean``).
 
     One row per run (``config_hash``) of an optimiser or a baseline, with its controller, track,
     the objective it was tuned on, seed and budget. PPO rows are left out: a PPO agent is not a gain set.
     """
-    modes = OBJECTIVES[objective]
-    ok = runs[(runs["status"] == "ok") & runs["kind"].isin(("optimizer", "baseline")) & runs["mode"].isin(modes)]
-    costs = ok.pivot_table(index="config_hash", columns="mode", values="cost")
+    gain_sets = runs[(runs["status"] == "ok") & runs["kind"].isin(("optimizer", "baseline"))]
+    if objective in MODES:
+        ok = gain_sets[gain_sets["mode"] == objective]
+        costs = ok.pivot_table(index="config_hash", columns="mode", values="cost")
+    else:  # the robust track's training mean, the same on every mode's row
+        ok = gain_sets.dropna(subset=["robust_train_mean"])
+        costs = ok.pivot_table(index="config_hash", values="robust_train_mean").rename(
+            columns={"robust_train_mean": objective})
     if costs.empty:
         return pd.DataFrame(columns=["config_hash", "controller", "track", "objective", "seed", "budget",
                                      "objective_cost"])
     info = ok.drop_duplicates("config_hash").set_index("config_hash")[["controller", "track", "objective", "seed",
                                                                        "budget"]]
-    table = info.join(costs[list(modes)].mean(axis=1).rename("objective_cost"), how="inner")
+    table = info.join(costs[objective].rename("objective_cost"), how="inner")
     return table.reset_index()
 
 

@@ -15,10 +15,12 @@ from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES
 from .plugin_example import CentreThenRandom
 
 TINY = ["--seeds", "2", "--budget", "40", "--optimizers", "pso,lmpso", "--quiet"]
-#: Leaves out the long-budget ranking and the best-known searches.
-MAIN_ONLY = ["--long-budget", "0", "--best-known-budget", "0"]
-#: The tiny leaderboard's long-budget and best-known runs.
-TINY_LONG = ["--long-budget", "80", "--long-seeds", "2", "--best-known-budget", "100"]
+#: Leaves out the long-budget ranking, the best-known searches, the robust track and the references.
+MAIN_ONLY = ["--long-budget", "0", "--best-known-budget", "0", "--robust-seeds", "0", "--no-references"]
+#: The tiny leaderboard's long-budget, best-known and robust-track runs (the references are
+#: tested on their own: each plays 216 episodes at Python speed).
+TINY_LONG = ["--long-budget", "80", "--long-seeds", "2", "--best-known-budget", "100", "--robust-seeds", "1",
+             "--no-references"]
 
 
 def written_files(out):
@@ -32,11 +34,15 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
                  "--ppo-dir", str(tmp_path / "ppo")]) == 0
     for name in ("runs.csv", "leaderboard.csv", "leaderboard.md", "convergence_median.csv", "convergence.png",
                  "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png",
-                 "best_known.csv", "runtime_ecdf.png"):
+                 "best_known.csv", "runtime_ecdf.png", "robust.csv", "robust_test_costs.png", "robust_worst_case.png",
+                 "cost_vs_ms.png"):
         assert (out / name).is_file(), name
     every_run = pd.read_csv(out / "runs.csv")
     tracks = every_run.drop_duplicates("config_hash")["track"].value_counts().to_dict()
-    assert tracks == {"main": 2 * 2 + 6 + 2, "beta": 3 * 2, "long": 2 * 2, "best_known": 2 * len(MODES)}
+    assert tracks == {"main": 2 * 2 + 6 + 2, "beta": 3 * 2, "long": 2 * 2, "best_known": 2 * len(MODES), "robust": 2}
+    scored = every_run[every_run["kind"].isin(["optimizer", "baseline"]) & every_run["track"].isin(["main", "robust"])]
+    assert scored[["robust_test_mean", "robust_test_cvar20", "ms", "delay_margin_s"]].notna().all().all()
+    assert (scored["robust_test_cvar20"] >= scored["robust_test_mean"]).all()
     assert every_run.loc[every_run["track"] == "long", "budget"].eq(80).all()
     assert every_run.loc[every_run["track"] == "best_known", "budget"].eq(100).all()
     known = pd.read_csv(out / "best_known.csv").set_index("objective")
@@ -70,10 +76,12 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     for mode in MODES:
         rows = board[board["mode"] == mode]
         assert np.allclose(rows["regret_pct"], (rows["cost_median"] / known.loc[mode, "best_known_cost"] - 1) * 100)
-        assert (rows["regret_pct"] >= 0).all()
+        assert (rows.loc[rows["kind"].isin(["optimizer", "baseline"]), "regret_pct"] >= 0).all()
     md = (out / "leaderboard.md").read_text()
     for text in ("What the paper claims", "Mode `disturbance`", "p vs LMPSO (Wilcoxon, Holm)", "verdict (ROPE 1 %)",
-                 "regret %", "## Best-known costs", "## Ranking at the paper's budget and at 10x", "## Fixed-target view",
+                 "regret %", "## Best-known costs", "## Robust track: held-out plants", "## Stability margins",
+                 "Robustness on held-out plants", "lmpso (robust-tuned)", "pso (nominal-tuned)",
+                 "## Ranking at the paper's budget and at 10x", "## Fixed-target view",
                  "cost at 80 (n=2)", "ERT to 1.02x",
                  "Friedman", "Table 3",
                  "E: LMPSO", "![convergence](convergence.png)", "beta = 1.5"):
@@ -174,23 +182,28 @@ def test_stats_helpers():
     assert stats.summarise(np.array([1.0, np.inf, np.inf]))[0] == np.inf
 
 
-def test_robust_objective_is_the_mean_of_three_modes():
+def test_robust_objective_is_the_mean_over_the_training_scenarios():
+    from leaderboard import robust
     from thermal_env import DEFAULT_GAINS, evaluate
 
     X = np.stack([DEFAULT_GAINS.to_array(), np.array([2.0, 0.02, 20.0, 0.1, 5.0, 1.0, 0.01, 10.0])])
-    robust = runner.objective_function("robust")(X)
-    for row, value in zip(X, robust, strict=True):
-        expected = np.mean([evaluate(row, mode)["cost"] for mode in ("nominal", "disturbance", "composite")])
+    values = runner.objective_function("robust")(X)
+    for row, value in zip(X, values, strict=True):
+        expected = np.mean([evaluate(row, scenario)["cost"] for scenario in robust.training_set()])
         assert value == pytest.approx(expected, rel=1e-12)
+        assert robust.gain_set_scores(row)["train_mean"] == pytest.approx(value, rel=1e-12)
 
 
 def test_tune_with_the_robust_objective(capsys):
     import json
 
+    from leaderboard import robust
+    from thermal_env import evaluate
+
     assert main(["tune", "--optimizer", "random", "--objective", "robust", "--budget", "20", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    metrics = out["metrics"]
-    mean = np.mean([metrics[m]["cost"] for m in ("nominal", "disturbance", "composite")])
+    gains = list(out["gains"].values())
+    mean = np.mean([evaluate(gains, scenario)["cost"] for scenario in robust.training_set()])
     assert out["objective"] == "robust" and out["fun"] == pytest.approx(mean, rel=1e-12)
 
 

@@ -16,7 +16,8 @@ import pytest
 import optimizers
 from leaderboard.cli import main
 
-COMMON = ["--no-ppo", "--no-baselines", "--no-beta", "--long-budget", "0", "--best-known-budget", "0", "--quiet"]
+COMMON = ["--no-ppo", "--no-baselines", "--no-beta", "--long-budget", "0", "--best-known-budget", "0",
+          "--robust-seeds", "0", "--no-references", "--quiet"]
 #: Local faults: 24 runs of about 50 ms, long enough to kill a worker and press Ctrl-C mid-run.
 LOCAL = ["--optimizers", "pso,lmpso,cmaes,de", "--seeds", "6", "--budget", "300", *COMMON]
 #: Dask: every registered optimiser (cmaes, pyswarms and ngopt keep numpy's global random state).

@@ -48,9 +48,11 @@ def test_best_known_is_the_lowest_cost_of_any_gain_set_and_ties_go_to_the_search
     assert targets.regret_pct(210.0, 200.0) == pytest.approx(5.0)
 
 
-def test_the_robust_objective_is_the_mean_over_its_modes():
-    runs = pd.DataFrame(_rows("a", "pso", "main", "robust", {"nominal": 1.0, "disturbance": 2.0, "composite": 6.0,
-                                                             "drift": 100.0}))
+def test_the_robust_objective_is_the_training_mean_of_each_run():
+    rows = _rows("a", "pso", "robust", "robust", {"nominal": 1.0, "disturbance": 2.0})
+    for row in rows:
+        row["robust_train_mean"] = 3.0
+    runs = pd.DataFrame(rows + [{**r, "robust_train_mean": math.nan, "config_hash": "b"} for r in rows])
     assert targets.objective_costs(runs, "robust")["objective_cost"].tolist() == [3.0]
 
 
@@ -75,10 +77,13 @@ def test_ipop_cmaes_restarts_with_twice_the_population_and_is_deterministic():
 def test_the_plan_puts_the_long_searches_first_and_covers_every_mode():
     specs = plan.build_specs(seeds=[0, 1], optimizer_names=["pso", "de"], include_baselines=False, include_ppo=False,
                              include_beta=False, long_seeds=[0], long_budget=6000, best_known_budget=50_000,
-                             objective="robust")
+                             objective="robust", robust_seeds=[0, 1, 2])
+    assert [(s.kind, s.name) for s in specs[:2]] == [("reference", "smith_predictor"), ("reference", "mpc")]
+    specs = specs[2:]
     tracks = [s.track for s in specs]
-    assert tracks == ["best_known"] * 10 + ["long"] * 2 + ["main"] * 4
+    assert tracks == ["best_known"] * 10 + ["long"] * 2 + ["robust"] * 6 + ["main"] * 4
     assert [s.objective for s in specs[:10:2]] == ["robust", *MODES]
+    assert {s.objective for s in specs if s.track == "robust"} == {"robust"}
     assert {(s.name, s.options) for s in specs[:2]} == {("cmaes", (("restarts", "ipop"),)), ("de", ())}
     assert {s.budget for s in specs if s.track == "long"} == {6000}
 

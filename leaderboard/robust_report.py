@@ -1,0 +1,213 @@
+"""The robust track and the stability margins in ``leaderboard.md`` (definitions: ``robust.py``,
+``thermal_env.margins``): tables, paired statistics, figures and the claims line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import thermal_env
+
+from . import plots, robust, stats
+from .tables import MARGIN_COLUMNS, fmt, markdown_table, p_text, run_gains, values_cell
+
+__all__ = ["robust_table", "robust_comparisons", "robust_section", "robust_claim_lines", "margins_section",
+           "robust_figures", "margins_figure"]
+
+_SCORES = ("robust_train_mean", "robust_test_mean", "robust_test_cvar20", "robust_test_worst",
+           "robust_generalisation_gap")
+
+
+def _scored(every_run: pd.DataFrame) -> pd.DataFrame:
+    """One row per scored run (nominal mode's row), with ``tuned_on``: robust, nominal, or fixed."""
+    rows = every_run[(every_run["mode"] == "nominal") & (every_run["status"] == "ok")
+                     & every_run["track"].isin(("main", "robust"))].dropna(subset=["robust_test_mean"]).copy()
+    rows["tuned_on"] = np.where(rows["kind"] != "optimizer", "-",
+                                np.where(rows["track"] == "robust", "training set", rows["objective"]))
+    rows["entry"] = np.where(rows["kind"] != "optimizer", rows["controller"],
+                             rows["controller"] + np.where(rows["track"] == "robust", " (robust-tuned)",
+                                                           " (" + rows["objective"] + "-tuned)"))
+    return rows
+
+
+def robust_table(every_run: pd.DataFrame) -> pd.DataFrame:
+    """Median scores per entry (controller and what it was tuned on), best test mean first."""
+    rows = []
+    for entry, group in _scored(every_run).groupby("entry"):
+        row = {"entry": entry, "controller": group["controller"].iloc[0], "kind": group["kind"].iloc[0],
+               "tuned_on": group["tuned_on"].iloc[0], "n": len(group)}
+        for column in (*_SCORES, "cost", "ms"):
+            row[f"{column}_median"], row[f"{column}_q1"], row[f"{column}_q3"] = stats.summarise(group[column].to_numpy())
+        rows.append(row)
+    if not rows:
+        return pd.DataFrame()
+    return pd.DataFrame(rows).sort_values(["robust_test_mean_median", "entry"]).reset_index(drop=True)
+
+
+def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
+    """Robust-tuned optimisers against robust-tuned ``reference`` on the test mean, paired by seed,
+    Holm-corrected over them; and each against its own nominal-tuned runs on the same seeds."""
+    scored = _scored(every_run)
+    tuned = scored[scored["track"] == "robust"]
+    nominal = scored[(scored["track"] == "main") & (scored["kind"] == "optimizer")]
+    by = {c: g.set_index("seed")["robust_test_mean"] for c, g in tuned.groupby("controller")}
+    own = {c: g.set_index("seed")["robust_test_mean"] for c, g in nominal.groupby("controller")}
+    rows = []
+    for controller, series in by.items():
+        row = {"controller": controller}
+        if controller != reference and reference in by:
+            c = stats.paired_comparison(series, by[reference])
+            row.update(p=c.p_value, diff=c.median_diff, low=c.median_diff_ci[0], high=c.median_diff_ci[1],
+                       verdict=c.verdict, posterior=max(c.posterior))
+        if controller in own:
+            c = stats.paired_comparison(series, own[controller])
+            row.update(p_own=c.p_value, diff_own=c.median_diff, low_own=c.median_diff_ci[0], high_own=c.median_diff_ci[1])
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    for column in ("p", "p_own"):
+        if column in table:
+            valid = table[column].dropna()
+            adjusted = stats.holm(valid.to_dict())
+            table[f"{column}_holm"] = [adjusted.get(i, np.nan) for i in table.index]
+    return table
+
+
+def _range(r: pd.Series, column: str) -> str:
+    return values_cell(np.array([r[f"{column}_median"]])) if r["n"] == 1 else (
+        f"{fmt(r[f'{column}_median'])} [{fmt(r[f'{column}_q1'])}, {fmt(r[f'{column}_q3'])}]")
+
+
+def robust_section(every_run: pd.DataFrame, table: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
+    """The robust track's table and comparisons."""
+    if table.empty:
+        return []
+    headers = ["rank", "controller", "tuned on", "n", "test mean cost", "CVaR 20 %", "worst", "training mean",
+               "gap (test - training)", "nominal cost", "Ms"]
+    rows = [[str(i + 1), r["entry"], r["tuned_on"], str(r["n"]), _range(r, "robust_test_mean"),
+             _range(r, "robust_test_cvar20"), _range(r, "robust_test_worst"), _range(r, "robust_train_mean"),
+             _range(r, "robust_generalisation_gap"), _range(r, "cost"),
+             "n/a" if not np.isfinite(r["ms_median"]) else f"{r['ms_median']:.2f}"] for i, r in table.iterrows()]
+    md = ["## Robust track: held-out plants", "", (
+        f"Optimisers tuned on the mean cost over {robust.TRAIN_SIZE} `perturbed` training scenarios (seed "
+        f"{robust.TRAIN_SEED}) with the paper's budget, and every other controller as it is, scored on "
+        f"{robust.TEST_SIZE} held-out `perturbed` scenarios (seed {robust.TEST_SEED}): K and T x U(0.75, 1.25), "
+        "tau x U(0.7, 1.3), a load loss of U(0, 30) % of the steady demand at U(300, 600) s (`docs/benchmark.md`). "
+        "Test mean, CVaR at 20 % (mean of the worst 40 scenarios), worst scenario, training mean and the generalisation "
+        "gap, median [IQR] over seeds; nominal-tuned optimisers are the main experiment's runs; the model-based "
+        "references know only the nominal model. PPO agents are not scored here."), "", markdown_table(headers, rows), ""]
+    return md + _comparison_lines(paired)
+
+
+def _comparison_lines(paired: pd.DataFrame) -> list[str]:
+    if paired.empty or "p_holm" not in paired:
+        return []
+    headers = ["robust-tuned optimiser", "test-mean diff. vs LMPSO [95 % CI]", "p (Wilcoxon, Holm)", "verdict (ROPE 1 %)",
+               "test-mean diff. vs its nominal-tuned runs [95 % CI]", "p (Holm)"]
+    rows = []
+    for _, r in paired.iterrows():
+        vs = (["-", "-", "-"] if not np.isfinite(r.get("diff", np.nan)) else
+              [f"{fmt(r['diff'])} [{fmt(r['low'])}, {fmt(r['high'])}]", p_text(r["p_holm"]),
+               f"{r['verdict']} (P = {r['posterior']:.3f})"])
+        own = (["-", "-"] if not np.isfinite(r.get("diff_own", np.nan)) else
+               [f"{fmt(r['diff_own'])} [{fmt(r['low_own'])}, {fmt(r['high_own'])}]", p_text(r["p_own_holm"])])
+        rows.append([r["controller"], *vs, *own])
+    return ["Paired by seed (the robust track's seeds), on the test mean cost; negative: cheaper. Holm over each "
+            "column's comparisons; the verdict is the Bayesian signed-rank test's, as in the mode tables.", "",
+            markdown_table(headers, rows), ""]
+
+
+def robust_claim_lines(table: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
+    """What the robust track says about the paper's robustness claim (for the claims section)."""
+    if table.empty or paired.empty or "p_holm" not in paired:
+        return []
+    entries = table.set_index("entry")
+    best = table.iloc[0]
+    line = (f"Robustness on held-out plants (the robust track): the best controller by median test cost is "
+            f"**{best['entry']}** ({fmt(best['robust_test_mean_median'])}).")
+    pair = paired.set_index("controller")
+    if {"lmpso (robust-tuned)", "ipso (robust-tuned)"} <= set(entries.index) and "ipso" in pair.index:
+        r = pair.loc["ipso"]
+        line += (f" Tuned on the training set, LMPSO's median test cost is "
+                 f"{fmt(entries.loc['lmpso (robust-tuned)', 'robust_test_mean_median'])} against IPSO's "
+                 f"{fmt(entries.loc['ipso (robust-tuned)', 'robust_test_mean_median'])} (IPSO minus LMPSO, paired: "
+                 f"{fmt(r['diff'])} [{fmt(r['low'])}, {fmt(r['high'])}], Holm p = {p_text(r['p_holm'])}): "
+                 + ("the paper's claim of superior robustness is *not detectable* here." if r["p_holm"] >= 0.05 else
+                    ("it *holds* here." if r["diff"] > 0 else "it is *contradicted* here.")))
+    return [line]
+
+
+def margins_section(runs: pd.DataFrame) -> list[str]:
+    """Median stability margins per controller of the main experiment (nominal plant)."""
+    ok = runs[(runs["mode"] == "nominal") & (runs["status"] == "ok") & (runs["track"] == "main")].dropna(subset=["ms"])
+    if ok.empty:
+        return []
+    rows = []
+    for controller, group in sorted(ok.groupby("controller"), key=lambda item: item[1]["ms"].median()):
+        rows.append([controller, str(len(group)), *[values_cell(group[c].to_numpy()) for c in MARGIN_COLUMNS]])
+    return ["## Stability margins (nominal plant)", "", (
+        "Of each controller's linear form on the nominal plant: the tuning rules' PID, and the fuzzy PID linearised at "
+        "e = ec = 0 (the gains its fuzzy engine gives at the set-point), from the exact loop frequency response with "
+        "the dead time up to the 0.1 s sample's Nyquist frequency (`thermal_env.margins`; checked against python-control "
+        "and the hand-worked SIMC loop, Ms = 1.59). Ms = max |1 / (1 + L)| (1.2-2 is the usual design range); gain "
+        "margin; phase margin in degrees; delay margin in seconds (the extra dead time that destabilises the loop). "
+        "The Smith predictor and the MPC have no entry here (their loops are not a PID). Median [IQR] over seeds."), "",
+        markdown_table(["controller", "n", "Ms", "gain margin", "phase margin deg", "delay margin s"], rows), ""]
+
+
+def margins_figure(runs: pd.DataFrame, path: Path) -> bool:
+    """Nominal cost against Ms for every run of the main experiment."""
+    ok = runs[(runs["mode"] == "nominal") & (runs["status"] == "ok") & (runs["track"] == "main")].dropna(subset=["ms"])
+    if ok.empty:
+        return False
+    points = {c: (g["ms"].to_numpy(), g["cost"].to_numpy(), g["kind"].iloc[0]) for c, g in ok.groupby("controller")}
+    plots.cost_vs_ms(points, path)
+    return True
+
+
+def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataFrame, out: Path) -> dict[str, Path]:
+    """The test-set cost distributions, and the responses on a worst-case test scenario."""
+    if table.empty:
+        return {}
+    costs = _median_test_costs(every_run, records)
+    files = {"robust_test_costs": out / "robust_test_costs.png"}
+    plots.test_cost_distributions(costs, table["entry"].tolist(), files["robust_test_costs"])
+    scored = _scored(every_run)
+    fuzzy = scored[scored["kind"] == "optimizer"]
+    robust_runs, nominal_runs = fuzzy[fuzzy["track"] == "robust"], fuzzy[fuzzy["track"] == "main"]
+    if robust_runs.empty or nominal_runs.empty:
+        return files
+    best_robust = robust_runs.sort_values(["robust_test_mean", "config_hash"]).iloc[0]
+    best_nominal = nominal_runs.sort_values(["robust_test_mean", "config_hash"]).iloc[0]
+    test_costs = _record_of(records, best_robust["config_hash"])["robust"]["test_costs"]
+    worst = int(np.argmax(test_costs))
+    scenario = robust.test_set()[worst]
+    schemes = {f"best robust-tuned: {best_robust['entry']} seed {best_robust['seed']}": run_gains(best_robust),
+               f"best nominal-tuned: {best_nominal['entry']} seed {best_nominal['seed']}": run_gains(best_nominal)}
+    if (every_run["controller"] == "mpc").any():
+        from baselines.model_based import reference_policy
+
+        policy, interval = reference_policy("mpc")
+        trajectory = thermal_env.simulate_policy(policy, scenario, action_type="heater", control_interval_s=interval)
+        schemes["MPC (nominal model)"] = {scenario: {"y": trajectory.y, "u": trajectory.u}}
+    files["robust_worst_case"] = out / "robust_worst_case.png"
+    plots.responses(schemes, scenario, files["robust_worst_case"],
+                    f"The best robust-tuned fuzzy PID's worst test scenario ({scenario.name})", xlim=(0, 1000))
+    return files
+
+
+def _record_of(records: list[dict], config_hash: str) -> dict:
+    from .store import spec_hash
+
+    return next(r for r in records if spec_hash(r["spec"]) == config_hash)
+
+
+def _median_test_costs(every_run: pd.DataFrame, records: list[dict]) -> dict[str, np.ndarray]:
+    """Per entry, the 200 test costs of its median run (by test mean)."""
+    out = {}
+    for entry, group in _scored(every_run).groupby("entry"):
+        ordered = group.sort_values(["robust_test_mean", "seed"])
+        median = ordered.iloc[(len(ordered) - 1) // 2]
+        out[entry] = np.array(_record_of(records, median["config_hash"])["robust"]["test_costs"])
+    return out
