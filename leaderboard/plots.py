@@ -130,14 +130,14 @@ def responses(schemes: dict[str, np.ndarray | dict], mode, path: Path, title: st
 
 
 def test_cost_distributions(costs: dict[str, np.ndarray], order: list[str], path: Path) -> None:
-    """Box plots of each entry's test-set costs (its median run's 200 scenarios), best first."""
-    order = [k for k in order if k in costs]
-    fig, ax = _figure(figsize=(8.5, 4.8))
-    ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True)
-    ax.set_yscale("log")
-    ax.set_ylabel(f"test-set {_COST_LABEL}", fontsize=8)
+    """Box plots of each entry's test-set costs (its median run's 200 scenarios), best on top."""
+    order = [k for k in order if k in costs][::-1]
+    fig, ax = _figure(figsize=(8.0, 0.28 * len(order) + 1.6))
+    ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True, orientation="horizontal")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"test-set {_COST_LABEL}", fontsize=8)
     ax.set_title("Held-out test set (200 perturbed plants): each controller's median run", fontsize=10)
-    ax.tick_params(axis="x", labelrotation=60, labelsize=7)
+    ax.tick_params(axis="y", labelsize=7)
     _save(fig, path)
 
 
@@ -146,9 +146,10 @@ def cost_vs_ms(points: dict[str, tuple[np.ndarray, np.ndarray, str]], path: Path
     fig, ax = _figure(figsize=(7.5, 4.6))
     for i, (label, (ms, cost, kind)) in enumerate(sorted(points.items())):
         marker = "o" if kind == "optimizer" else "*"
-        ax.scatter(ms, cost, s=14 if kind == "optimizer" else 90, marker=marker, color=f"C{i % 10}",
-                   label=display_name(label), alpha=0.75)
-    ax.axvspan(1.2, 2.0, color="0.9", label="usual design range of Ms")
+        ax.scatter(ms, cost, s=14 if kind == "optimizer" else 110, marker=marker, color=f"C{i % 10}",
+                   label=display_name(label), alpha=0.75, edgecolors="k" if kind != "optimizer" else "none",
+                   linewidths=0.5, zorder=2)
+    ax.axvspan(1.2, 2.0, color="0.9", label="usual design range of Ms", zorder=0)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("maximum sensitivity Ms (linearised at the set-point, nominal plant)")

@@ -97,7 +97,18 @@ def robust_section(every_run: pd.DataFrame, table: pd.DataFrame, paired: pd.Data
         "Test mean, CVaR at 20 % (mean of the worst 40 scenarios), worst scenario, training mean and the generalisation "
         "gap, median [IQR] over seeds; nominal-tuned optimisers are the main experiment's runs; the model-based "
         "references know only the nominal model. PPO agents are not scored here."), "", markdown_table(headers, rows), ""]
-    return md + _comparison_lines(paired)
+    return md + _comparison_lines(paired) + _friedman_line(every_run)
+
+
+def _friedman_line(every_run: pd.DataFrame) -> list[str]:
+    scored = _scored(every_run)
+    tuned = scored[scored["track"] == "robust"]
+    pivot = tuned.pivot_table(index="seed", columns="controller", values="robust_test_mean").dropna()
+    stat, p, ranks = stats.friedman(pivot)
+    if not np.isfinite(p):
+        return []
+    return [f"Friedman test across the robust-tuned optimisers (test mean, seeds as blocks): chi2 = {stat:.1f}, "
+            f"p = {p_text(p)}. Mean ranks (1 = best): " + ", ".join(f"{k} {v:.2f}" for k, v in ranks.items()) + ".", ""]
 
 
 def _comparison_lines(paired: pd.DataFrame) -> list[str]:
@@ -193,7 +204,7 @@ def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataF
         schemes["MPC (nominal model)"] = {scenario: {"y": trajectory.y, "u": trajectory.u}}
     files["robust_worst_case"] = out / "robust_worst_case.png"
     plots.responses(schemes, scenario, files["robust_worst_case"],
-                    f"The best robust-tuned fuzzy PID's worst test scenario ({scenario.name})", xlim=(0, 1000))
+                    f"The best robust-tuned fuzzy PID's worst test scenario\n({scenario.name})", xlim=(0, 1000))
     return files
 
 

@@ -22,7 +22,7 @@ def _findings() -> str:
 
 def _sourced() -> set[str]:
     md = (ROOT / "results" / "leaderboard.md").read_text()
-    found = {token.replace(",", "") for token in re.findall(r"-?\d[\d,]*(?:\.\d+)?", md)}
+    found = {token.replace(",", "").lstrip("-") for token in re.findall(r"-?\d[\d,]*(?:\.\d+)?", md)}
     board = pd.read_csv(ROOT / "results" / "leaderboard.csv")
     ipso = board[(board["mode"] == "nominal") & (board["controller"] == "ipso")].iloc[0]
     runs = pd.read_csv(ROOT / "results" / "runs.csv")

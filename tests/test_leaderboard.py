@@ -30,8 +30,8 @@ def written_files(out):
 
 def test_tiny_leaderboard_writes_every_output(tmp_path):
     out = tmp_path / "lb"
-    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--ppo-timesteps", "2048", "--jobs", "1",
-                 "--ppo-dir", str(tmp_path / "ppo")]) == 0
+    # PPO rows: tests/test_ppo.py (its agents' episodes run at Python speed)
+    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--no-ppo", "--jobs", "1"]) == 0
     for name in ("runs.csv", "leaderboard.csv", "leaderboard.md", "convergence_median.csv", "convergence.png",
                  "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png",
                  "best_known.csv", "runtime_ecdf.png", "robust.csv", "robust_test_costs.png", "robust_worst_case.png",
@@ -39,7 +39,7 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
         assert (out / name).is_file(), name
     every_run = pd.read_csv(out / "runs.csv")
     tracks = every_run.drop_duplicates("config_hash")["track"].value_counts().to_dict()
-    assert tracks == {"main": 2 * 2 + 6 + 2, "beta": 3 * 2, "long": 2 * 2, "best_known": 2 * len(MODES), "robust": 2}
+    assert tracks == {"main": 2 * 2 + 6, "beta": 3 * 2, "long": 2 * 2, "best_known": 2 * len(MODES), "robust": 2}
     scored = every_run[every_run["kind"].isin(["optimizer", "baseline"]) & every_run["track"].isin(["main", "robust"])]
     assert scored[["robust_test_mean", "robust_test_cvar20", "ms", "delay_margin_s"]].notna().all().all()
     assert (scored["robust_test_cvar20"] >= scored["robust_test_mean"]).all()
@@ -59,8 +59,8 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     controllers = set(runs["controller"])
     assert {"pso", "lmpso", "lmpso[stable,beta=1.0]", "lmpso[stable,beta=1.5]", "lmpso[stable,beta=2.0]",
             "ziegler_nichols", "cohen_coon", "simc", "amigo",
-            "itae_setpoint", "empirical_fuzzy", "ppo_gains", "ppo_heater"} == controllers
-    assert len(runs) == (5 * 2 + 6 + 2) * len(MODES)
+            "itae_setpoint", "empirical_fuzzy"} == controllers
+    assert len(runs) == (5 * 2 + 6) * len(MODES)
     assert (runs["status"] == "ok").all()
     assert runs.loc[runs["kind"] == "optimizer", "budget"].eq(40).all()
     board = pd.read_csv(out / "leaderboard.csv")

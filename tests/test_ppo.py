@@ -86,3 +86,16 @@ def test_the_agent_key_holds_the_code_digest():
     from thermal_env.provenance import code_digest
 
     assert TINY_CONFIG.as_dict()["code"] == code_digest("thermal_env", "baselines.ppo")
+
+
+def test_a_leaderboard_ppo_run_records_every_mode_and_the_agents_responses(tmp_path):
+    from leaderboard import runner
+    from thermal_env import MODES
+
+    record = runner.execute_run(runner.RunSpec("ppo", "heater", "ppo_heater", 0, 2048), ppo_dir=str(tmp_path))
+    assert record["status"] == "ok", record["error"]
+    assert set(record["metrics"]) == set(MODES) and set(record["trajectories"]) == set(runner.RESPONSE_MODES)
+    agent = load_or_train(runner.ppo_config(runner.RunSpec("ppo", "heater", "ppo_heater", 0, 2048)), tmp_path)
+    assert record["metrics"]["drift"] == evaluate_agent(agent, "drift")
+    assert record["metrics"]["nominal"] == evaluate_agent(agent, "nominal")  # from the recorded response
+    assert len(record["trajectories"]["nominal"]["u"]) == 10_000
