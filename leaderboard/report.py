@@ -93,6 +93,7 @@ def _budget_views(records, every_run, known, config, out: Path, files: dict[str,
     if not len(known) or objective not in set(known["objective"]):
         return md
     best = float(known.set_index("objective").loc[objective, "best_known_cost"])
+    views.runtimes_table(records, best).to_csv(out / "runtimes.csv", index=False)
     md += views.budget_ranking_section(every_run, objective, best,
                                        {"main": config["budget"], "long": config.get("long_budget", 0)})
     tracks = {"At the paper's budget (the main experiment)": views.histories_by_track(records, "main"),

@@ -12,7 +12,7 @@ from thermal_env import GAIN_NAMES
 from . import plots, stats, targets
 from .tables import fmt, markdown_table, p_text, values_cell
 
-__all__ = ["histories_by_track", "best_known_section", "fixed_target_section", "budget_ranking_section",
+__all__ = ["histories_by_track", "runtimes_table", "best_known_section", "fixed_target_section", "budget_ranking_section",
            "runtime_figure"]
 
 
@@ -24,6 +24,22 @@ def histories_by_track(records: list[dict], track: str) -> dict[str, np.ndarray]
     for rec in chosen:
         out.setdefault(rec["spec"]["label"], []).append(rec["history"])
     return {label: np.array(h, dtype=float) for label, h in out.items()}
+
+
+def runtimes_table(records: list[dict], best: float, tracks=("main", "long")) -> pd.DataFrame:
+    """Every optimiser run's evaluations to each target (``inf``: not reached): ``runtimes.csv``,
+    from which the ERT tables and the runtime ECDF can be recomputed."""
+    target_values = best * np.array(targets.TARGET_FACTORS)
+    rows = []
+    for track in tracks:
+        for rec in sorted((r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
+                           and r["spec"].get("track", "main") == track),
+                          key=lambda r: (r["spec"]["label"], r["spec"]["seed"])):
+            runtime = targets.runtimes(rec["history"], target_values)
+            rows += [{"controller": rec["spec"]["label"], "track": track, "seed": rec["spec"]["seed"],
+                      "budget": len(rec["history"]), "target_factor": f, "target_cost": t, "runtime": r}
+                     for f, t, r in zip(targets.TARGET_FACTORS, target_values, runtime, strict=True)]
+    return pd.DataFrame(rows)
 
 
 def best_known_section(known: pd.DataFrame, evaluations: int) -> list[str]:
@@ -86,7 +102,8 @@ def fixed_target_section(objective: str, best: float, tracks: dict[str, dict[str
             md += [f"{name}: budget {budget:,} evaluations, {n_seeds} seeds.", "",
                    markdown_table(headers, _ert_rows(histories, best)), ""]
     if figure is not None:
-        md += [f"The runtime ECDF over all runs and the five targets is `{figure.name}`.", ""]
+        md += [f"The runtime ECDF over all runs and the five targets is `{figure.name}`; every run's runtime to "
+               "every target is in `runtimes.csv`.", ""]
     return md
 
 

@@ -8,7 +8,7 @@ import pytest
 
 import optimizers
 import thermal_env
-from leaderboard import runner, stats
+from leaderboard import runner, stats, tables, targets
 from leaderboard.cli import main
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES
 
@@ -50,6 +50,11 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
     for mode in MODES:  # the lowest cost of any gain set in that mode
         gain_sets = every_run[(every_run["mode"] == mode) & every_run["kind"].isin(["optimizer", "baseline"])]
         assert known.loc[mode, "best_known_cost"] == gain_sets["cost"].min()
+    runtimes = pd.read_csv(out / "runtimes.csv")  # the ERT tables can be recomputed from it
+    pso = runtimes[(runtimes["controller"] == "pso") & (runtimes["track"] == "long") & (runtimes["target_factor"] == 1.5)]
+    ert, hits = targets.expected_running_time(pso["runtime"].to_numpy(), pso["budget"].to_numpy())
+    assert len(pso) == 2 and (pso["budget"] == 80).all()
+    ert_cell = f"{tables.fmt(ert) if np.isfinite(ert) else 'inf'} ({hits}/2)"
     runs = every_run[every_run["track"].isin(["main", "beta"])]
     for column in ("controller", "kind", "seed", "mode", "budget", "versions", "config_hash", "status",
                    *METRIC_NAMES, *(f"gain_{g}" for g in GAIN_NAMES)):
@@ -82,7 +87,7 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
                  "regret %", "## Best-known costs", "## Robust track: held-out plants", "## Stability margins",
                  "Robustness on held-out plants", "lmpso (robust-tuned)", "pso (nominal-tuned)",
                  "## Ranking at the paper's budget and at 10x", "## Fixed-target view",
-                 "cost at 80 (n=2)", "ERT to 1.02x",
+                 "cost at 80 (n=2)", "ERT to 1.02x", ert_cell,
                  "Friedman", "Table 3",
                  "E: LMPSO", "![convergence](convergence.png)", "beta = 1.5"):
         assert text in md, text
