@@ -44,9 +44,11 @@ def test_gymnasium_checker_passes_without_warnings():
     from gymnasium.utils.env_checker import check_env
 
     for action_type in ("gains", "heater"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(ThermalFOPDTEnv(action_type=action_type, noise_std_c=0.1), skip_render_check=True)
+        for observation in ("default", "markov"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                check_env(ThermalFOPDTEnv(action_type=action_type, noise_std_c=0.1, observation=observation,
+                                          control_interval_s=1.0), skip_render_check=True)
 
 
 def test_sb3_checker_passes_without_warnings():
@@ -54,9 +56,11 @@ def test_sb3_checker_passes_without_warnings():
     from stable_baselines3.common.env_checker import check_env
 
     for action_type in ("gains", "heater"):
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(ThermalFOPDTEnv(action_type=action_type), warn=True)
+        for observation in ("default", "markov"):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                check_env(ThermalFOPDTEnv(action_type=action_type, observation=observation, control_interval_s=1.0),
+                          warn=True)
 
 
 def test_make_without_import_in_fresh_interpreter():
@@ -139,6 +143,7 @@ def test_render_rgb_array():
         ({"mode": "drift", "randomize": {"gain": (1, 2)}}, "drift"),
         ({"gains": [1, 2]}, "gains must have shape"),
         ({"render_mode": "human"}, "render_mode"),
+        ({"observation": "full"}, "observation must be one of"),
     ],
 )
 def test_bad_arguments(kwargs, message):
@@ -195,3 +200,31 @@ def test_the_fast_step_gives_the_reference_arithmetic_bit_for_bit(action_type):
         obs, reward, _, truncated, _ = env.step(action)
         assert obs.tobytes() == expected.tobytes()
         assert reward == -(reference.cost - before) / REWARD_SCALE
+
+
+def test_markov_observation_holds_the_commands_in_the_dead_time_pipeline():
+    env = ThermalFOPDTEnv(action_type="heater", control_interval_s=1.0, observation="markov",
+                          randomize={"dead_time_s": (20.0, 34.5)})
+    assert env.observation_space.shape == (5 + 35,)  # ceil(34.5 s / 1 s) intervals
+    obs, _ = env.reset(seed=3)
+    assert (obs[5:] == 0).all()  # nothing sent yet
+    actions = np.random.default_rng(0).uniform(-1, 1, 50).astype(np.float32)
+    plain = ThermalFOPDTEnv(action_type="heater", control_interval_s=1.0, randomize={"dead_time_s": (20.0, 34.5)})
+    plain_obs, _ = plain.reset(seed=3)
+    for a in actions:
+        obs, reward, *_ = env.step(np.array([a]))
+        plain_obs, plain_reward, *_ = plain.step(np.array([a]))
+        assert obs[:5].tobytes() == plain_obs.tobytes() and reward == plain_reward  # the default part: unchanged
+    sent = (actions.astype(np.float64) + 1.0) * 100.0
+    np.testing.assert_allclose(obs[5:], sent[-35:], rtol=1e-6)
+    assert env.observation_space.contains(obs)
+
+
+def test_markov_observation_in_gains_mode_averages_the_pids_commands():
+    env = ThermalFOPDTEnv(mode="composite", control_interval_s=2.0, observation="markov", render_mode="rgb_array")
+    assert env.observation_space.shape == (5 + 15,)
+    env.reset(seed=0)
+    for _ in range(40):
+        obs, *_ = env.step(np.zeros(3, dtype=np.float32))
+    u = env._loop.trajectory()["u"]
+    np.testing.assert_allclose(obs[5:], u[-300:].reshape(15, 20).mean(axis=1), rtol=1e-6)

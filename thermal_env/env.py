@@ -15,11 +15,12 @@ from .loop import ClosedLoop
 from .scenario import Scenario, as_scenario
 from .spec import HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN, VERSION
 
-__all__ = ["ThermalFOPDTEnv", "REWARD_SCALE", "ACTION_TYPES", "OBSERVATION_NAMES"]
+__all__ = ["ThermalFOPDTEnv", "REWARD_SCALE", "ACTION_TYPES", "OBSERVATIONS", "OBSERVATION_NAMES"]
 
 #: The episode return times REWARD_SCALE equals minus the episode's cost J.
 REWARD_SCALE = 1e4
 ACTION_TYPES: tuple[str, ...] = ("gains", "heater")
+OBSERVATIONS: tuple[str, ...] = ("default", "markov")
 OBSERVATION_NAMES: tuple[str, ...] = ("e_c", "ec_c_per_s", "integral_c_s", "u_prev", "time_fraction")
 _RANDOMIZE_KEYS = ("gain", "time_constant_s", "dead_time_s")
 #: Bounds of the observation entries: far outside anything the process can reach
@@ -74,6 +75,21 @@ class ThermalFOPDTEnv(gym.Env):
     them. In ``heater`` mode entry 2 is the plain running integral of e.
     ``FuzzyPIDPolicy`` computes the fuzzy engine's action from entries 0 and 1 alone.
 
+    With ``observation="markov"``, ``Box(float32, (5 + n,))``: the five entries above, then the
+    heater commands still in the dead-time pipeline, the state a 30 s dead time hides from the
+    default observation:
+
+    | index | name | unit | bounds |
+    |---|---|---|---|
+    | 5 ... 4 + n | u averaged over each of the last n control intervals, oldest first (0 before 0 s) | heater units | [0, 200] |
+
+    n = ceil(tau / control interval) for the scenario's dead time tau (the upper end of
+    ``randomize["dead_time_s"]`` if that is drawn): 30 values at 1 s on the benchmark's plants.
+    In ``heater`` mode each value is the command the agent sent for that interval, so
+    (y, the pipeline) is the plant's whole state; in ``gains`` mode it is the interval's mean of
+    the PID's per-sample commands, and the controller's own state is entries 2 (I) and 1 (ec,
+    from which e_prev follows).
+
     ## Rewards
 
     Minus the increase of the cost :math:`J = \sum t_k |e_k| T_s + 10^{-3} \sum u_k^2 T_s`
@@ -116,6 +132,8 @@ class ThermalFOPDTEnv(gym.Env):
       discretised exactly (``thermal_env.scenario``).
     * ``render_mode`` (None): "rgb_array" returns the response so far (y, r, u) as an
       RGB uint8 image.
+    * ``observation`` ("default"): "default" (the five entries) or "markov" (with the dead-time
+      pipeline, see Observation Space).
 
     ## Version History
 
@@ -135,6 +153,7 @@ class ThermalFOPDTEnv(gym.Env):
         noise_std_c: float = 0.0,
         randomize: dict[str, tuple[float, float]] | None = None,
         render_mode: str | None = None,
+        observation: str = "default",
     ) -> None:
         self.scenario = as_scenario(mode)
         self.mode = mode if isinstance(mode, str) else self.scenario.name
@@ -152,12 +171,22 @@ class ThermalFOPDTEnv(gym.Env):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
 
+        if observation not in OBSERVATIONS:
+            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
+        self.observation_type = observation
+        #: Commands in the dead-time pipeline that the Markov observation appends (one per control interval).
+        self.pipeline_length = _pipeline_length(self.scenario, self.randomize, self.steps_per_action) if (
+            observation == "markov") else 0
+
         n_act = 3 if action_type == "gains" else 1
         self._n_actions = n_act
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-        self.observation_space = spaces.Box(low=_OBSERVATION_LOW, high=OBSERVATION_BOUND, dtype=np.float32)
+        low = np.concatenate([_OBSERVATION_LOW, np.full(self.pipeline_length, U_MIN, dtype=np.float32)])
+        high = np.concatenate([OBSERVATION_BOUND, np.full(self.pipeline_length, U_MAX, dtype=np.float32)])
+        self.observation_space = spaces.Box(low=low, high=high, dtype=np.float32)
         source = "phi" if action_type == "gains" else "heater"
-        self._loop = ClosedLoop(self.scenario, self.gains, source=source, record=render_mode is not None)
+        self._loop = ClosedLoop(self.scenario, self.gains, source=source,
+                                record=render_mode is not None or observation == "markov")
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -208,14 +237,26 @@ class ThermalFOPDTEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         # Clipped in float64, then rounded to float32: the same bits as rounding first and
         # clipping in float32, because every bound is a float32 number (and rounding is monotonic).
-        return np.array([lo if x < lo else hi if x > hi else x
+        base = np.array([lo if x < lo else hi if x > hi else x
                          for x, lo, hi in zip(self._loop.observation(), _LOW_FLOATS, _HIGH_FLOATS, strict=True)],
                         dtype=np.float32)
+        if not self.pipeline_length:
+            return base
+        m = self.steps_per_action
+        pipeline = self._loop.recent_commands(self.pipeline_length * m).reshape(self.pipeline_length, m).mean(axis=1)
+        return np.concatenate([base, pipeline.astype(np.float32)])
 
     def _draw_scenario(self) -> Scenario:
         # a fixed order of draws, so that a seed gives the same plant whatever the dict's order
         drawn = {key: self.np_random.uniform(*self.randomize[key]) for key in _RANDOMIZE_KEYS if key in self.randomize}
         return dataclasses.replace(self.scenario, plant=dataclasses.replace(self.scenario.plant, **drawn))
+
+
+def _pipeline_length(scenario: Scenario, randomize: dict, samples_per_interval: int) -> int:
+    """Control intervals that cover the longest dead time the env can draw."""
+    dead_time_s = randomize.get("dead_time_s", (0.0, scenario.plant.dead_time_s))[1]
+    samples = min(math.ceil(dead_time_s / SAMPLE_TIME_S - 1e-9), N_SAMPLES)
+    return math.ceil(samples / samples_per_interval)
 
 
 def _samples_per_interval(control_interval_s: float) -> int:

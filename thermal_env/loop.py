@@ -155,6 +155,17 @@ class ClosedLoop:
         kernel.finalise(self._state, 1, 0, self._out)
         return metrics_dict(self._out, self.scenario)
 
+    def recent_commands(self, n_samples: int) -> np.ndarray:
+        """The heater commands u of the last ``n_samples`` samples, oldest first, 0 before t = 0
+        (``record=True``): what is still on its way to the plant through the dead time."""
+        if self._record.size == 0:
+            raise ValueError("this ClosedLoop was built with record=False")
+        k = self.k
+        out = np.zeros(n_samples)
+        start = max(0, k - n_samples)
+        out[n_samples - (k - start):] = self._record[0, 1, start:k]
+        return out
+
     def trajectory(self) -> dict[str, np.ndarray]:
         """The recorded rows ``y, u, e, kp, ki, kd`` of the samples run so far (``record=True``)."""
         if self._record.size == 0:
