@@ -18,7 +18,8 @@ from .spec import MODES, N_SAMPLES, VERSION
 __version__ = "0.1.0"
 
 if VERSION not in _gym.registry:
-    _gym.register(id=VERSION, entry_point="thermal_env.env:ThermalFOPDTEnv", max_episode_steps=N_SAMPLES)
+    _gym.register(id=VERSION, entry_point="thermal_env.env:ThermalFOPDTEnv", max_episode_steps=N_SAMPLES,
+                  vector_entry_point="thermal_env.vector:ThermalFOPDTVectorEnv")
 
 __all__ = [
     "COMPOSITE_PLANT",

@@ -36,7 +36,7 @@ import numpy as np
 
 from .fuzzy import divide, interpolate, triangle
 from .gains import GAIN_NAMES
-from .spec import BAND_FRACTION, GAMMA, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C, U_MAX, U_MIN
+from .spec import BAND_FRACTION, GAMMA, HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C, U_MAX, U_MIN
 
 SOURCE_FUZZY = 0
 SOURCE_PHI = 1
@@ -349,6 +349,53 @@ def advance(S, table, plant, noise, external, record, n_steps, source):
     ``noise`` is (1, N) or (0, 0), ``record`` (1, 6, N) or (0, 0, 0); see :func:`step_lanes`.
     """
     return step_lanes(1, S, table, plant, noise, external, record, n_steps, source, noise.size > 0, record.size > 0)
+
+
+# The native vector env's steps: one compiled loop per action source and noise, as constants, so
+# that LLVM drops the other branches and packs the lanes (5x faster than with runtime flags).
+@numba.njit(cache=True, error_model="numpy")
+def _lanes_heater(L, S, table, plant, noise, external, record, n_steps):
+    return step_lanes(L, S, table, plant, noise, external, record, n_steps, SOURCE_HEATER, False, record.size > 0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lanes_heater_noisy(L, S, table, plant, noise, external, record, n_steps):
+    return step_lanes(L, S, table, plant, noise, external, record, n_steps, SOURCE_HEATER, True, record.size > 0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lanes_phi(L, S, table, plant, noise, external, record, n_steps):
+    return step_lanes(L, S, table, plant, noise, external, record, n_steps, SOURCE_PHI, False, record.size > 0)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _lanes_phi_noisy(L, S, table, plant, noise, external, record, n_steps):
+    return step_lanes(L, S, table, plant, noise, external, record, n_steps, SOURCE_PHI, True, record.size > 0)
+
+
+_LANE_STEPS = {(SOURCE_HEATER, False): _lanes_heater, (SOURCE_HEATER, True): _lanes_heater_noisy,
+               (SOURCE_PHI, False): _lanes_phi, (SOURCE_PHI, True): _lanes_phi_noisy}
+
+
+def advance_lanes(L, S, table, plant, noise, external, record, n_steps, source):
+    """Advance L episodes side by side (the layout with L lanes) by ``n_steps`` samples with
+    actions from outside (``source`` phi or heater), the native vector env's step; ``external``
+    is (L, 3), ``noise`` (L, N) or (0, 0), ``record`` (L, 6, N) or (0, 0, 0)."""
+    return _LANE_STEPS[source, noise.size > 0](L, S, table, plant, noise, external, record, n_steps)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def observe_lanes(S, L, low, high, obs, cost):
+    """Each lane's observation ``(e, ec, I, u_prev, t / H)`` clipped to [low, high] into ``obs``
+    (L, >= 5, float32), and its cost so far (ITAE + GAMMA ISU) into ``cost`` (L,)."""
+    for lane in range(L):
+        e = S[_E * L + lane]
+        values = (e, (e - S[_E_PREV * L + lane]) / _TS, S[_INTEGRAL * L + lane], S[_U * L + lane],
+                  S[_K * L + lane] * _TS / HORIZON_S)
+        for j in range(5):
+            x = values[j]
+            obs[lane, j] = low[j] if x < low[j] else high[j] if x > high[j] else x
+        cost[lane] = S[_ITAE * L + lane] + GAMMA * S[_ISU * L + lane]
 
 
 @numba.njit(cache=True, error_model="numpy")

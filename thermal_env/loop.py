@@ -14,7 +14,7 @@ from .gains import DEFAULT_GAINS, as_gain_array
 from .scenario import Scenario, as_scenario, plant_profile
 from .spec import GAMMA, HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN
 
-__all__ = ["ClosedLoop", "SOURCES", "batch_metrics", "metric_names", "metrics_dict"]
+__all__ = ["ClosedLoop", "ClosedLoops", "SOURCES", "batch_metrics", "metric_names", "metrics_dict"]
 
 METRIC_NAMES = kernel.METRIC_NAMES
 #: Where the heater command comes from: the gain set's own fuzzy engine, corrections
@@ -171,3 +171,74 @@ class ClosedLoop:
         if self._record.size == 0:
             raise ValueError("this ClosedLoop was built with record=False")
         return {name: self._record[0, row, : self.k] for row, name in enumerate(kernel.TRAJ_NAMES)}
+
+
+class ClosedLoops:
+    """N episodes of one scenario side by side, stepped by one kernel call (the native vector env).
+
+    The lanes of the kernel's state, as ``evaluate_batch`` runs them, with actions from outside
+    (``source="phi"`` or ``"heater"``). Every lane has the same gain set and plant; each its own
+    measurement noise.
+    """
+
+    def __init__(self, n: int, mode: str | Scenario = "nominal", gains=None, *, source: str = "phi",
+                 record: bool = False) -> None:
+        if source not in ("phi", "heater"):
+            raise ValueError(f"source must be 'phi' or 'heater', got {source!r}")
+        self.n = int(n)
+        self.scenario = as_scenario(mode)
+        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
+        self._source = SOURCES[source]
+        self._profile = plant_profile(self.scenario)
+        self._table = fuzzy_table()
+        self._state = np.empty(kernel.state_size(self._profile.delay_samples, self.n))
+        self._external = np.zeros((self.n, 3))
+        self._record = np.empty((self.n, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
+        self._noise = np.empty((0, 0))
+        self._obs = np.empty((self.n, 5), dtype=np.float32)
+        self._cost = np.empty(self.n)
+        self._out_row = np.empty(len(METRIC_NAMES))
+        self.reset()
+
+    def reset(self, noise_c: np.ndarray | None = None) -> None:
+        """Start every episode again; ``noise_c`` is (n, N) measurement noise in degC, or None."""
+        self._noise = np.empty((0, 0)) if noise_c is None else np.ascontiguousarray(noise_c, dtype=float)
+        p = self._profile
+        gains = np.broadcast_to(self.gains, (self.n, 8)).copy()
+        kernel.init_state(self._state, self.n, gains, 0, self.n, p.delay_samples, p.segment_split, self._noise)
+
+    def advance(self, n_steps: int, actions: np.ndarray) -> None:
+        """Run ``n_steps`` samples of every lane, each holding its row of ``actions`` ((n, 3) phi, or (n, 1) u)."""
+        self._external[:, : actions.shape[1]] = actions
+        kernel.advance_lanes(self.n, self._state, self._table, self._profile.coefficients, self._noise,
+                             self._external, self._record, n_steps, self._source)
+
+    @property
+    def k(self) -> int:
+        return int(self._state[_ROW["k"] * self.n])
+
+    @property
+    def done(self) -> bool:
+        return self.k >= N_SAMPLES
+
+    def observations(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each lane's ``(e, ec, integral, u_prev, t / H)`` clipped to [low, high] (float32, a fresh
+        array), and each lane's cost so far (a view, overwritten by the next call)."""
+        kernel.observe_lanes(self._state, self.n, low, high, self._obs, self._cost)
+        return self._obs.copy(), self._cost
+
+    def recent_commands(self, n_samples: int) -> np.ndarray:
+        """(n, n_samples): each lane's heater commands of the last ``n_samples`` samples (``record=True``)."""
+        k = self.k
+        out = np.zeros((self.n, n_samples))
+        start = max(0, k - n_samples)
+        out[:, n_samples - (k - start):] = self._record[:, 1, start:k]
+        return out
+
+    def metrics(self) -> list[dict[str, float]]:
+        """The metrics of every lane's finished episode."""
+        result = []
+        for lane in range(self.n):
+            kernel.finalise(self._state, self.n, lane, self._out_row)
+            result.append(metrics_dict(self._out_row, self.scenario))
+        return result

@@ -1,0 +1,81 @@
+"""The native vector env against N single envs, and the SB3 adapter against SB3's DummyVecEnv."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import thermal_env  # noqa: F401  (registers the env)
+from thermal_env.vector import ThermalFOPDTVectorEnv
+
+
+def _pair(num_envs: int, **kwargs):
+    native = gym.make_vec("ThermalFOPDT-v0", num_envs=num_envs, vectorization_mode="vector_entry_point", **kwargs)
+    sync = gym.make_vec("ThermalFOPDT-v0", num_envs=num_envs, vectorization_mode="sync", **kwargs)
+    return native, sync
+
+
+@pytest.mark.parametrize("num_envs, steps, kwargs", [
+    (6, 2100, {"action_type": "heater", "control_interval_s": 1.0, "noise_std_c": 0.1, "observation": "markov"}),
+    (3, 250, {"action_type": "gains", "control_interval_s": 10.0, "mode": "disturbance"}),
+    (4, 120, {"action_type": "gains", "control_interval_s": 20.0, "mode": "drift", "noise_std_c": 0.2,
+              "observation": "markov"}),
+])
+def test_the_native_vector_env_gives_what_n_single_envs_give(num_envs, steps, kwargs):
+    # Two episodes and more: the autoreset, the seeding per env and the final infos too, to the bit.
+    native, sync = _pair(num_envs, **kwargs)
+    assert isinstance(native.unwrapped, ThermalFOPDTVectorEnv)
+    assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
+    first, _ = native.reset(seed=5)
+    assert first.tobytes() == sync.reset(seed=5)[0].tobytes()
+    actions = np.random.default_rng(0).uniform(-1.2, 1.2, (steps, *native.action_space.shape)).astype(np.float32)
+    ends = 0
+    for t, a in enumerate(actions):
+        ours, theirs = native.step(a), sync.step(a)
+        for x, y in zip(ours[:4], theirs[:4], strict=True):
+            assert x.tobytes() == y.tobytes() and x.dtype == y.dtype, t
+        assert ours[4].keys() == theirs[4].keys()
+        if theirs[4]:
+            ends += 1
+            for name, values in theirs[4]["metrics"].items():
+                assert ours[4]["metrics"][name].tobytes() == values.tobytes(), name
+    assert ends == 2
+
+
+def test_bad_arguments_name_the_parameter():
+    with pytest.raises(ValueError, match="randomize is not available in the native vector env"):
+        ThermalFOPDTVectorEnv(2, randomize={"gain": (1.0, 2.0)})
+    with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+        ThermalFOPDTVectorEnv(0)
+    env = ThermalFOPDTVectorEnv(2, action_type="heater")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must have shape \(2, 1\)"):
+        env.step(np.zeros((3, 1)))
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([[0.0], [np.nan]]))
+
+
+def test_the_sb3_adapter_steps_as_sb3s_dummy_vec_env_and_trains():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from baselines.sb3_vec_env import SB3VecEnv
+
+    kwargs = {"action_type": "heater", "control_interval_s": 50.0, "observation": "markov", "noise_std_c": 0.1}
+    ours = SB3VecEnv(gym.make_vec("ThermalFOPDT-v0", num_envs=3, vectorization_mode="vector_entry_point", **kwargs))
+    theirs = DummyVecEnv([lambda: gym.make("ThermalFOPDT-v0", **kwargs) for _ in range(3)])
+    ours.seed(7)
+    theirs.seed(7)
+    assert ours.reset().tobytes() == theirs.reset().tobytes()
+    rng = np.random.default_rng(1)
+    for _ in range(45):  # two episodes of 20 steps and more
+        actions = rng.uniform(-1, 1, (3, 1)).astype(np.float32)
+        a, b = ours.step(actions), theirs.step(actions)
+        for x, y in zip(a[:3], b[:3], strict=True):
+            np.testing.assert_array_equal(x, y)
+        for info_a, info_b in zip(a[3], b[3], strict=True):
+            assert info_a.keys() - {"metrics"} == info_b.keys() - {"metrics", "episode"}
+            if "terminal_observation" in info_b:
+                np.testing.assert_array_equal(info_a["terminal_observation"], info_b["terminal_observation"])
+                assert info_a["TimeLimit.truncated"] == info_b["TimeLimit.truncated"]
+    PPO("MlpPolicy", ours, n_steps=16, batch_size=24, n_epochs=1, seed=0, device="cpu").learn(96)
