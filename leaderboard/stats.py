@@ -87,8 +87,6 @@ class PairedComparison:
 
 def paired_comparison(candidate: pd.Series, reference: pd.Series, seed: int = 0) -> PairedComparison:
     """Compare two cost series indexed by seed, on the seeds they share (see the module docstring)."""
-    from baycomp import SignedRankTest
-
     shared = candidate.index.intersection(reference.index).sort_values()
     a = candidate.loc[shared].to_numpy(dtype=float)
     b = reference.loc[shared].to_numpy(dtype=float)
@@ -103,14 +101,37 @@ def paired_comparison(candidate: pd.Series, reference: pd.Series, seed: int = 0)
     # 1 % of the reference's typical size (a metric such as a degradation may be negative)
     rope = ROPE_FRACTION * abs(float(np.median(b)))
     if rope > 0:
-        worse, within, better = SignedRankTest.probs(a, b, rope=rope, nsamples=_POSTERIOR_SAMPLES, random_state=seed)
-        posterior = (float(worse), float(within), float(better))
+        posterior = signed_rank_posterior(a, b, rope, _POSTERIOR_SAMPLES, seed)
     else:  # a reference of median 0 gives no scale for practical equivalence
         posterior = (np.nan, np.nan, np.nan)
     verdict = next((name for name, prob in zip(("worse", "equivalent", "better"), posterior, strict=True)
                     if prob >= POSTERIOR_THRESHOLD), "undecided")
     return PairedComparison(n, p_value, float(np.median(d)), _bootstrap_ci(d, np.median, seed),
                             float(_beats(d)), _bootstrap_ci(d, _beats, seed), posterior, verdict)
+
+
+def signed_rank_posterior(a: np.ndarray, b: np.ndarray, rope: float, nsamples: int, seed: int
+                          ) -> tuple[float, float, float]:
+    """(P(a worse), P(equivalent), P(a better)): baycomp's ``SignedRankTest.probs(a, b, rope)``.
+
+    The same Dirichlet draws (``RandomState(seed).dirichlet``, drawn at once as baycomp draws
+    them) and the same posterior, with the quadratic forms w^T H w of all samples in one
+    ``einsum`` instead of baycomp's Python loop over samples, which took 0.12 s per comparison
+    and most of the report's time; ``tests/test_leaderboard.py`` checks it against baycomp.
+    """
+    diff = np.concatenate(([0.0], b - a))
+    sums = diff[:, None] + diff[None, :]
+    above = (sums > 2 * rope).astype(float) + 0.5 * (sums == 2 * rope)
+    below = (-sums > 2 * rope).astype(float) + 0.5 * (-sums == 2 * rope)
+    weights = np.ones(diff.size)
+    weights[0] = 0.5  # baycomp's prior
+    w = np.random.RandomState(seed).dirichlet(weights, nsamples)
+    samples = np.empty((nsamples, 3))
+    samples[:, 0] = np.einsum("si,ij,sj->s", w, below, w, optimize=True)
+    samples[:, 2] = np.einsum("si,ij,sj->s", w, above, w, optimize=True)
+    samples[:, 1] = -samples[:, 0] - samples[:, 2] + 1
+    worse, within, better = np.bincount(np.argmax(samples, axis=1), minlength=3) / nsamples
+    return float(worse), float(within), float(better)
 
 
 def _beats(d: np.ndarray, axis: int = -1):

@@ -411,3 +411,17 @@ def test_stalls_are_lmpsos_levy_triggers():
         else:
             assert np.isnan(escape)
         assert result.history[int(last) - 1] == result.fun and result.history[int(last) - 2] > result.fun
+
+
+def test_the_vectorised_signed_rank_posterior_is_baycomps():
+    from baycomp import SignedRankTest
+
+    rng = np.random.default_rng(0)
+    for trial in range(12):
+        n = int(rng.integers(3, 31))
+        a = rng.normal(100, 5, n)
+        b = a + rng.normal(rng.uniform(-3, 3), 3, n)
+        b[: trial % 3] = a[: trial % 3]  # ties too
+        rope = 0.01 * abs(float(np.median(b)))
+        expected = SignedRankTest.probs(a, b, rope=rope, nsamples=4000, random_state=trial)
+        assert stats.signed_rank_posterior(a, b, rope, 4000, trial) == tuple(map(float, expected))
