@@ -93,17 +93,16 @@ def _budget_views(records, every_run, known, config, out: Path, files: dict[str,
     if not len(known) or objective not in set(known["objective"]):
         return md
     best = float(known.set_index("objective").loc[objective, "best_known_cost"])
-    views.runtimes_table(records, best).to_csv(out / "runtimes.csv", index=False)
+    runtimes = views.runtimes_table(records, best)
+    runtimes.to_csv(out / "runtimes.csv", index=False)
     md += views.budget_ranking_section(every_run, objective, best,
                                        {"main": config["budget"], "long": config.get("long_budget", 0)})
-    tracks = {"At the paper's budget (the main experiment)": views.histories_by_track(records, "main"),
-              "At ten times the paper's budget": views.histories_by_track(records, "long")}
-    histories = tracks["At ten times the paper's budget"] or tracks["At the paper's budget (the main experiment)"]
     figure = None
-    if histories:
+    if len(runtimes):
+        shown = runtimes[runtimes["track"] == "long"]
         figure = files["runtime_ecdf"] = out / "runtime_ecdf.png"
-        views.runtime_figure(histories, best, figure, config["budget"])
-    return md + views.fixed_target_section(objective, best, tracks, figure)
+        views.runtime_figure(shown if len(shown) else runtimes[runtimes["track"] == "main"], figure, config["budget"])
+    return md + views.fixed_target_section(objective, best, runtimes, figure)
 
 
 def _figures(runs, histories, histories_arr, out: Path, records: list[dict]) -> dict[str, Path]:

@@ -28,7 +28,7 @@ def histories_by_track(records: list[dict], track: str) -> dict[str, np.ndarray]
 
 def runtimes_table(records: list[dict], best: float, tracks=("main", "long")) -> pd.DataFrame:
     """Every optimiser run's evaluations to each target (``inf``: not reached): ``runtimes.csv``,
-    from which the ERT tables and the runtime ECDF can be recomputed."""
+    from which the ERT tables and the runtime ECDF are computed."""
     target_values = best * np.array(targets.TARGET_FACTORS)
     rows = []
     for track in tracks:
@@ -70,24 +70,35 @@ def best_known_section(known: pd.DataFrame, evaluations: int) -> list[str]:
         f"per cent; the fixed-target targets are {factors} times it." + note), "", markdown_table(headers, rows), ""]
 
 
-def _ert_rows(histories: dict[str, np.ndarray], best: float) -> list[list[str]]:
-    target_values = best * np.array(targets.TARGET_FACTORS)
+#: The fixed-target view's tracks, as the section names them.
+_TRACK_TITLES = {"main": "At the paper's budget (the main experiment)", "long": "At ten times the paper's budget"}
+
+
+def _runtime_matrices(runtimes: pd.DataFrame) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """controller -> ((runs, targets) runtimes, (runs,) budgets), from ``runtimes_table``'s rows."""
+    out = {}
+    for controller, group in runtimes.groupby("controller"):
+        matrix = group.pivot_table(index="seed", columns="target_factor", values="runtime")
+        matrix = matrix[sorted(matrix.columns, reverse=True)]  # TARGET_FACTORS' order: easiest first
+        budgets = group.drop_duplicates("seed").set_index("seed").loc[matrix.index, "budget"]
+        out[controller] = (matrix.to_numpy(), budgets.to_numpy())
+    return out
+
+
+def _ert_rows(runtimes: pd.DataFrame) -> list[list[str]]:
     rows = []
-    for label, runs in histories.items():
-        rt = np.array([targets.runtimes(h, target_values) for h in runs])  # (runs, targets)
-        budgets = np.full(len(runs), runs.shape[1])
+    for controller, (matrix, budgets) in _runtime_matrices(runtimes).items():
         cells = []
-        for j in range(len(target_values)):
-            ert, hits = targets.expected_running_time(rt[:, j], budgets)
-            cells.append(f"{fmt(ert) if np.isfinite(ert) else 'inf'} ({hits}/{len(runs)})")
-        rows.append([plots.display_name(label), *cells])
+        for j in range(matrix.shape[1]):
+            ert, hits = targets.expected_running_time(matrix[:, j], budgets)
+            cells.append(f"{fmt(ert) if np.isfinite(ert) else 'inf'} ({hits}/{len(budgets)})")
+        rows.append([plots.display_name(controller), *cells])
     return rows
 
 
-def fixed_target_section(objective: str, best: float, tracks: dict[str, dict[str, np.ndarray]],
-                         figure: Path | None) -> list[str]:
-    """Expected running time to each target, per optimiser, at each budget."""
-    if not any(tracks.values()):
+def fixed_target_section(objective: str, best: float, runtimes: pd.DataFrame, figure: Path | None) -> list[str]:
+    """Expected running time to each target, per optimiser, at each budget (from ``runtimes_table``)."""
+    if runtimes.empty:
         return []
     headers = ["optimiser", *[f"ERT to {f:g}x ({fmt(f * best)})" for f in targets.TARGET_FACTORS]]
     md = ["## Fixed-target view", "", (
@@ -95,27 +106,23 @@ def fixed_target_section(objective: str, best: float, tracks: dict[str, dict[str
         "best-so-far cost of every run: the evaluations of all runs until they reach the target or their budget ends, "
         "divided by the runs that reach it (COCO's definition); in brackets, the runs that reach it. `inf`: no run "
         "does within its budget."), ""]
-    for name, histories in tracks.items():
-        if histories:
-            n_seeds = max(len(h) for h in histories.values())
-            budget = max(h.shape[1] for h in histories.values())
-            md += [f"{name}: budget {budget:,} evaluations, {n_seeds} seeds.", "",
-                   markdown_table(headers, _ert_rows(histories, best)), ""]
+    for track, title in _TRACK_TITLES.items():
+        rows = runtimes[runtimes["track"] == track]
+        if len(rows):
+            n_seeds = rows.groupby("controller")["seed"].nunique().max()
+            md += [f"{title}: budget {rows['budget'].max():,} evaluations, {n_seeds} seeds.", "",
+                   markdown_table(headers, _ert_rows(rows)), ""]
     if figure is not None:
         md += [f"The runtime ECDF over all runs and the five targets is `{figure.name}`; every run's runtime to "
                "every target is in `runtimes.csv`.", ""]
     return md
 
 
-def runtime_figure(histories: dict[str, np.ndarray], best: float, path: Path, paper_budget: int) -> None:
-    """The runtime ECDF of every optimiser over its runs and the targets (one PNG)."""
-    target_values = best * np.array(targets.TARGET_FACTORS)
-    budget = max(h.shape[1] for h in histories.values())
-    evaluations = np.unique(np.geomspace(1, budget, 400).round())
-    curves = {}
-    for label, runs in histories.items():
-        rt = np.array([targets.runtimes(h, target_values) for h in runs])
-        curves[label] = (targets.runtime_ecdf(rt, evaluations), len(runs))
+def runtime_figure(runtimes: pd.DataFrame, path: Path, paper_budget: int) -> None:
+    """The runtime ECDF of every optimiser over its runs and the targets (one PNG), from ``runtimes_table``'s rows."""
+    evaluations = np.unique(np.geomspace(1, runtimes["budget"].max(), 400).round())
+    curves = {controller: (targets.runtime_ecdf(matrix, evaluations), len(budgets))
+              for controller, (matrix, budgets) in _runtime_matrices(runtimes).items()}
     plots.runtime_ecdf(evaluations, curves, path, paper_budget,
                        f"Runtime ECDF: targets {', '.join(f'{f:g}' for f in targets.TARGET_FACTORS)} x best-known cost")
 
