@@ -242,8 +242,7 @@ class ThermalFOPDTEnv(gym.Env):
                         dtype=np.float32)
         if not self.pipeline_length:
             return base
-        m = self.steps_per_action
-        pipeline = self._loop.recent_commands(self.pipeline_length * m).reshape(self.pipeline_length, m).mean(axis=1)
+        pipeline = self._loop.pipeline(self.pipeline_length, self.steps_per_action)
         return np.concatenate([base, pipeline.astype(np.float32)])
 
     def _draw_scenario(self) -> Scenario:

@@ -155,22 +155,27 @@ class ClosedLoop:
         kernel.finalise(self._state, 1, 0, self._out)
         return metrics_dict(self._out, self.scenario)
 
-    def recent_commands(self, n_samples: int) -> np.ndarray:
-        """The heater commands u of the last ``n_samples`` samples, oldest first, 0 before t = 0
-        (``record=True``): what is still on its way to the plant through the dead time."""
+    def pipeline(self, n_intervals: int, samples_per_interval: int) -> np.ndarray:
+        """The heater commands of the last ``n_intervals`` control intervals, each interval's mean,
+        oldest first, 0 before t = 0 (``record=True``): what is still on its way to the plant."""
         if self._record.size == 0:
             raise ValueError("this ClosedLoop was built with record=False")
-        k = self.k
-        out = np.zeros(n_samples)
-        start = max(0, k - n_samples)
-        out[n_samples - (k - start):] = self._record[0, 1, start:k]
-        return out
+        return _pipeline(self._record, self.k, n_intervals, samples_per_interval)[0]
 
     def trajectory(self) -> dict[str, np.ndarray]:
         """The recorded rows ``y, u, e, kp, ki, kd`` of the samples run so far (``record=True``)."""
         if self._record.size == 0:
             raise ValueError("this ClosedLoop was built with record=False")
         return {name: self._record[0, row, : self.k] for row, name in enumerate(kernel.TRAJ_NAMES)}
+
+
+def _pipeline(record: np.ndarray, k: int, n_intervals: int, samples_per_interval: int) -> np.ndarray:
+    """(lanes, n_intervals): the mean recorded command u of each of the last intervals before sample k."""
+    n_samples = n_intervals * samples_per_interval
+    commands = np.zeros((record.shape[0], n_samples))
+    start = max(0, k - n_samples)
+    commands[:, n_samples - (k - start):] = record[:, 1, start:k]
+    return commands.reshape(record.shape[0], n_intervals, samples_per_interval).mean(axis=2)
 
 
 class ClosedLoops:
@@ -227,13 +232,9 @@ class ClosedLoops:
         kernel.observe_lanes(self._state, self.n, low, high, self._obs, self._cost)
         return self._obs.copy(), self._cost
 
-    def recent_commands(self, n_samples: int) -> np.ndarray:
-        """(n, n_samples): each lane's heater commands of the last ``n_samples`` samples (``record=True``)."""
-        k = self.k
-        out = np.zeros((self.n, n_samples))
-        start = max(0, k - n_samples)
-        out[:, n_samples - (k - start):] = self._record[:, 1, start:k]
-        return out
+    def pipeline(self, n_intervals: int, samples_per_interval: int) -> np.ndarray:
+        """(n, n_intervals): :meth:`ClosedLoop.pipeline` of every lane (``record=True``)."""
+        return _pipeline(self._record, self.k, n_intervals, samples_per_interval)
 
     def metrics(self) -> list[dict[str, float]]:
         """The metrics of every lane's finished episode."""

@@ -130,8 +130,7 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         n = self._template.pipeline_length
         if not n:
             return base, cost
-        m = self._template.steps_per_action
-        pipeline = self._loops.recent_commands(n * m).reshape(self.num_envs, n, m).mean(axis=2).astype(np.float32)
+        pipeline = self._loops.pipeline(n, self._template.steps_per_action).astype(np.float32)
         return np.concatenate([base, pipeline], axis=1), cost
 
     def close_extras(self, **kwargs) -> None:
