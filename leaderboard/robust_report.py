@@ -181,18 +181,20 @@ def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataF
     """The test-set cost distributions, and the responses on a worst-case test scenario."""
     if table.empty:
         return {}
-    costs = _median_test_costs(every_run, records)
-    files = {"robust_test_costs": out / "robust_test_costs.png"}
-    plots.test_cost_distributions(costs, table["entry"].tolist(), files["robust_test_costs"])
+    from .store import spec_hash
+
     scored = _scored(every_run)
+    test_costs = {spec_hash(r["spec"]): r["robust"]["test_costs"] for r in records if r.get("robust")}
+    files = {"robust_test_costs": out / "robust_test_costs.png"}
+    plots.test_cost_distributions(_median_test_costs(scored, test_costs), table["entry"].tolist(),
+                                  files["robust_test_costs"])
     fuzzy = scored[scored["kind"] == "optimizer"]
     robust_runs, nominal_runs = fuzzy[fuzzy["track"] == "robust"], fuzzy[fuzzy["track"] == "main"]
     if robust_runs.empty or nominal_runs.empty:
         return files
     best_robust = robust_runs.sort_values(["robust_test_mean", "config_hash"]).iloc[0]
     best_nominal = nominal_runs.sort_values(["robust_test_mean", "config_hash"]).iloc[0]
-    test_costs = _record_of(records, best_robust["config_hash"])["robust"]["test_costs"]
-    worst = int(np.argmax(test_costs))
+    worst = int(np.argmax(test_costs[best_robust["config_hash"]]))
     scenario = robust.test_set()[worst]
     schemes = {f"best robust-tuned: {best_robust['entry']} seed {best_robust['seed']}": run_gains(best_robust),
                f"best nominal-tuned: {best_nominal['entry']} seed {best_nominal['seed']}": run_gains(best_nominal)}
@@ -208,17 +210,11 @@ def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataF
     return files
 
 
-def _record_of(records: list[dict], config_hash: str) -> dict:
-    from .store import spec_hash
-
-    return next(r for r in records if spec_hash(r["spec"]) == config_hash)
-
-
-def _median_test_costs(every_run: pd.DataFrame, records: list[dict]) -> dict[str, np.ndarray]:
-    """Per entry, the 200 test costs of its median run (by test mean)."""
+def _median_test_costs(scored: pd.DataFrame, test_costs: dict[str, list]) -> dict[str, np.ndarray]:
+    """Per entry, the 200 test costs of its median run (by test mean); ``test_costs`` by run hash."""
     out = {}
-    for entry, group in _scored(every_run).groupby("entry"):
+    for entry, group in scored.groupby("entry"):
         ordered = group.sort_values(["robust_test_mean", "seed"])
         median = ordered.iloc[(len(ordered) - 1) // 2]
-        out[entry] = np.array(_record_of(records, median["config_hash"])["robust"]["test_costs"])
+        out[entry] = np.array(test_costs[median["config_hash"]])
     return out
