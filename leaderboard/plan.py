@@ -9,7 +9,7 @@ from thermal_env import MODES
 
 from .runner import OBJECTIVES, RunSpec
 
-__all__ = ["build_specs", "BEST_KNOWN_SEARCHES", "BETAS", "SENSITIVITY_BETAS", "beta_label", "is_beta_variant"]
+__all__ = ["build_specs", "BEST_KNOWN_SEARCHES", "BETAS", "SENSITIVITY_BETAS", "beta_label"]
 
 #: The Levy indices of the paper's sensitivity figure. Each runs LMPSO with exact stable steps
 #: (``steps="stable"``): Mantegna's generator, LMPSO's default, gives no step at all at beta = 2.
@@ -22,10 +22,6 @@ def beta_label(beta: float) -> str:
     """The controller label of the sensitivity run of LMPSO with Levy index ``beta``."""
     return f"lmpso[stable,beta={beta}]"
 
-
-def is_beta_variant(label: str) -> bool:
-    """Whether ``label`` names a run of the beta sensitivity, not of the main experiment."""
-    return label.startswith("lmpso[")
 
 
 #: The long searches of the best-known costs: (label, optimiser, options). IPOP-CMA-ES and DE

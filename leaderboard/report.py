@@ -50,20 +50,15 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
     tables = {mode: mode_table(runs, mode, paired=paired, best_known_cost=best.get(mode, np.nan)) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)
 
-    ok_opt = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
-              and r["spec"].get("track", "main") in ("main", "beta")]
-    histories: dict[str, list] = {}
-    for rec in ok_opt:
-        histories.setdefault(rec["spec"]["label"], []).append(rec["history"])
-    histories_arr = views.histories_by_track(records, "main")
+    histories = views.histories_by_track(records, "main")
     conv_rows = []
-    for label, runs_h in sorted(histories_arr.items()):
+    for label, runs_h in sorted(histories.items()):
         q1, med, q3 = np.quantile(runs_h, [0.25, 0.5, 0.75], axis=0)
         conv_rows += [{"optimizer": label, "evaluation": i + 1, "median": m, "q1": a, "q3": b}
                       for i, (m, a, b) in enumerate(zip(med, q1, q3, strict=True))]
     pd.DataFrame(conv_rows).to_csv(out / "convergence_median.csv", index=False)
 
-    files = _figures(runs, histories, histories_arr, out, records)
+    files = _figures(runs, histories, views.histories_by_track(records, "beta"), out, records)
     files.update(_cd_figure(runs, out))
     budget_views = _budget_views(records, every_run, known, config, out, files)
     robust_views = _robust_views(records, every_run, out, files)
@@ -105,15 +100,15 @@ def _budget_views(records, every_run, known, config, out: Path, files: dict[str,
     return md + views.fixed_target_section(objective, best, runtimes, figure)
 
 
-def _figures(runs, histories, histories_arr, out: Path, records: list[dict]) -> dict[str, Path]:
+def _figures(runs, histories, beta_histories, out: Path, records: list[dict]) -> dict[str, Path]:
     files = {}
     floor = physical_floor("nominal")["itae"]
     nominal_ok = main_experiment(runs)
     nominal_ok = nominal_ok[(nominal_ok["mode"] == "nominal") & (nominal_ok["status"] == "ok")]
-    if histories_arr:
+    if histories:
         files["convergence"] = out / "convergence.png"
-        plots.convergence(histories_arr, files["convergence"], floor)
-        final = {k: v[:, -1] for k, v in histories_arr.items()}
+        plots.convergence(histories, files["convergence"], floor)
+        final = {k: v[:, -1] for k, v in histories.items()}
         baselines = nominal_ok[nominal_ok["kind"] == "baseline"].set_index("controller")["cost"].to_dict()
         files["final_costs"] = out / "final_costs.png"
         plots.final_costs(final, files["final_costs"], floor, baselines)
@@ -131,8 +126,8 @@ def _figures(runs, histories, histories_arr, out: Path, records: list[dict]) -> 
             plots.responses(schemes, mode, files[mode], title)
     betas = {}
     for beta in SENSITIVITY_BETAS:
-        if beta_label(beta) in histories:
-            betas[f"beta={beta}"] = np.array(histories[beta_label(beta)])[:, -1]
+        if beta_label(beta) in beta_histories:
+            betas[f"beta={beta}"] = beta_histories[beta_label(beta)][:, -1]
     if len(betas) == 3:
         files["beta"] = out / "beta_sensitivity.png"
         plots.beta_sensitivity(betas, files["beta"])
