@@ -20,6 +20,7 @@ from .tables import (
     TABLE_METRICS,
     comparisons,
     fmt,
+    friedman_sentence,
     main_experiment,
     markdown_table,
     median_run,
@@ -255,10 +256,9 @@ def _verdict_text(r: pd.Series) -> str:
 
 def _friedman_line(runs: pd.DataFrame, mode: str) -> str:
     pivot = _nominal_pivot(runs, mode)
-    stat, p, ranks = stats.friedman(pivot)
-    if np.isfinite(p):
-        return (f"Friedman test across optimisers (seeds as blocks): chi2 = {stat:.1f}, p = {p_text(p)}. "
-                "Mean ranks (1 = best): " + ", ".join(f"{k} {v:.2f}" for k, v in ranks.items()) + ".")
+    sentence = friedman_sentence(pivot, "optimisers (seeds as blocks)")
+    if sentence:
+        return sentence
     return (f"Friedman test across optimisers: not computed; it needs at least 3 optimisers and 2 seeds "
             f"(here {pivot.shape[1]} and {pivot.shape[0]}).")
 

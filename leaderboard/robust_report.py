@@ -11,7 +11,7 @@ import pandas as pd
 import thermal_env
 
 from . import plots, robust, stats
-from .tables import MARGIN_COLUMNS, fmt, markdown_table, p_text, run_gains, values_cell
+from .tables import MARGIN_COLUMNS, fmt, friedman_sentence, markdown_table, p_text, run_gains, summary_cell, values_cell
 
 __all__ = ["robust_table", "robust_comparisons", "robust_section", "robust_claim_lines", "margins_section",
            "robust_figures", "margins_figure"]
@@ -74,20 +74,15 @@ def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.
     return table
 
 
-def _range(r: pd.Series, column: str) -> str:
-    return values_cell(np.array([r[f"{column}_median"]])) if r["n"] == 1 else (
-        f"{fmt(r[f'{column}_median'])} [{fmt(r[f'{column}_q1'])}, {fmt(r[f'{column}_q3'])}]")
-
-
 def robust_section(every_run: pd.DataFrame, table: pd.DataFrame, paired: pd.DataFrame) -> list[str]:
     """The robust track's table and comparisons."""
     if table.empty:
         return []
     headers = ["rank", "controller", "tuned on", "n", "test mean cost", "CVaR 20 %", "worst", "training mean",
                "gap (test - training)", "nominal cost", "Ms"]
-    rows = [[str(i + 1), r["entry"], r["tuned_on"], str(r["n"]), _range(r, "robust_test_mean"),
-             _range(r, "robust_test_cvar20"), _range(r, "robust_test_worst"), _range(r, "robust_train_mean"),
-             _range(r, "robust_generalisation_gap"), _range(r, "cost"),
+    rows = [[str(i + 1), r["entry"], r["tuned_on"], str(r["n"]), summary_cell(r, "robust_test_mean"),
+             summary_cell(r, "robust_test_cvar20"), summary_cell(r, "robust_test_worst"), summary_cell(r, "robust_train_mean"),
+             summary_cell(r, "robust_generalisation_gap"), summary_cell(r, "cost"),
              "n/a" if not np.isfinite(r["ms_median"]) else f"{r['ms_median']:.2f}"] for i, r in table.iterrows()]
     md = ["## Robust track: held-out plants", "", (
         f"Optimisers tuned on the mean cost over {robust.TRAIN_SIZE} `perturbed` training scenarios (seed "
@@ -104,11 +99,8 @@ def _friedman_line(every_run: pd.DataFrame) -> list[str]:
     scored = _scored(every_run)
     tuned = scored[scored["track"] == "robust"]
     pivot = tuned.pivot_table(index="seed", columns="controller", values="robust_test_mean").dropna()
-    stat, p, ranks = stats.friedman(pivot)
-    if not np.isfinite(p):
-        return []
-    return [f"Friedman test across the robust-tuned optimisers (test mean, seeds as blocks): chi2 = {stat:.1f}, "
-            f"p = {p_text(p)}. Mean ranks (1 = best): " + ", ".join(f"{k} {v:.2f}" for k, v in ranks.items()) + ".", ""]
+    sentence = friedman_sentence(pivot, "the robust-tuned optimisers (test mean, seeds as blocks)")
+    return [sentence, ""] if sentence else []
 
 
 def _comparison_lines(paired: pd.DataFrame) -> list[str]:

@@ -175,6 +175,16 @@ def mode_table(runs: pd.DataFrame, mode: str, reference: str = "lmpso",
     return table
 
 
+def friedman_sentence(pivot: pd.DataFrame, subject: str) -> str | None:
+    """"Friedman test across <subject>: chi2 = ..., p = ... Mean ranks ..." for a (seeds x
+    controllers) table, or None when the test cannot be computed."""
+    stat, p, ranks = stats.friedman(pivot)
+    if not np.isfinite(p):
+        return None
+    return (f"Friedman test across {subject}: chi2 = {stat:.1f}, p = {p_text(p)}. "
+            "Mean ranks (1 = best): " + ", ".join(f"{k} {v:.2f}" for k, v in ranks.items()) + ".")
+
+
 def markdown_table(headers: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
