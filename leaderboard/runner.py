@@ -180,14 +180,21 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
         # that holds a private global state (optimizers.isolation).
         with GLOBAL_RANDOM_LOCK:
             agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=progress)
-            trajectories = {mode: ppo.agent_trajectory(agent, mode) for mode in RESPONSE_MODES}
-            metrics = {mode: trajectories[mode].metrics if mode in trajectories else ppo.evaluate_agent(agent, mode)
-                       for mode in MODES}
+            episodes = _policy_episodes(lambda mode: ppo.agent_trajectory(agent, mode),
+                                        lambda mode: ppo.evaluate_agent(agent, mode))
         gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
-        return {"gains": gains.tolist(), "metrics": metrics,
-                "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()},
+        return {"gains": gains.tolist(), **episodes,
                 "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": agent.directory.name}}
     raise ValueError(f"unknown run kind {spec.kind!r}")
+
+
+def _policy_episodes(simulate: Callable[[str], thermal_env.Trajectory], evaluate: Callable[[str], dict]) -> dict:
+    """A policy's ``metrics`` in every mode and its recorded ``trajectories`` in RESPONSE_MODES,
+    one episode per mode (a recorded episode gives its mode's metrics too)."""
+    trajectories = {mode: simulate(mode) for mode in RESPONSE_MODES}
+    metrics = {mode: trajectories[mode].metrics if mode in trajectories else evaluate(mode) for mode in MODES}
+    return {"metrics": metrics,
+            "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()}}
 
 
 def _reference_record(name: str, robust_scores: bool) -> dict:
@@ -199,10 +206,8 @@ def _reference_record(name: str, robust_scores: bool) -> dict:
         run = thermal_env.simulate_policy if simulate else thermal_env.evaluate_policy
         return run(policy, scenario, action_type="heater", control_interval_s=interval)
 
-    trajectories = {mode: episode(mode, simulate=True) for mode in RESPONSE_MODES}
-    metrics = {mode: trajectories[mode].metrics if mode in trajectories else episode(mode) for mode in MODES}
-    record = {"gains": [float("nan")] * 8, "metrics": metrics,
-              "trajectories": {m: {"y": t.y.tolist(), "u": t.u.tolist()} for m, t in trajectories.items()}}
+    record = {"gains": [float("nan")] * 8,
+              **_policy_episodes(lambda mode: episode(mode, simulate=True), episode)}
     if robust_scores:
         record["robust"] = scores(lambda scenario: episode(scenario)["cost"])
     return record
