@@ -228,7 +228,7 @@ def _leaderboard_plan(args: argparse.Namespace):
         raise ValueError(f"--ppo-timesteps must be >= 1, got {args.ppo_timesteps}")
     if args.dask_scheduler is not None and args.jobs is not None:
         raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
-    long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "10"))
+    long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "6"))
     robust_seeds = [] if args.robust_seeds == "0" else _seed_list(args.robust_seeds or ("2" if args.quick else "10"))
     long_budget = 10 * args.budget if args.long_budget is None else args.long_budget
     best_known_budget = (3000 if args.quick else 50_000) if args.best_known_budget is None else args.best_known_budget
@@ -304,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="what the main experiment's optimisers tune for: a mode or robust (default: nominal)")
     lb.add_argument("--long-budget", type=int,
                     help="evaluations of the long-budget ranking runs (default: 10x --budget; 0 leaves them out)")
-    lb.add_argument("--long-seeds", help="seeds of the long-budget runs (default 10; 1 with --quick) or a list")
+    lb.add_argument("--long-seeds", help="seeds of the long-budget runs (default 6; 1 with --quick) or a list")
     lb.add_argument("--best-known-budget", type=int,
                     help="evaluations of each best-known search (default 50000; 3000 with --quick; 0 leaves them out)")
     lb.add_argument("--robust-seeds", help="seeds of the robust track's optimiser runs (default 10; 2 with --quick), "
