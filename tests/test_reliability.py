@@ -14,7 +14,10 @@ import psutil
 import pytest
 
 import optimizers
-from leaderboard.cli import main
+from leaderboard.cli import _leaderboard_plan, build_parser, main
+from leaderboard.runner import run_all
+from leaderboard.store import RunStore
+from leaderboard.tables import runs_table
 
 COMMON = ["--no-ppo", "--no-baselines", "--no-beta", "--long-budget", "0", "--best-known-budget", "0",
           "--robust-seeds", "0", "--no-references", "--quiet"]
@@ -44,8 +47,10 @@ def wait_for_stored(out: Path, n: int, process: subprocess.Popen, timeout_s: flo
 
 
 def reference_runs(out: Path, args: list[str]) -> bytes:
-    assert main(["leaderboard", "--out", str(out), *args, "--jobs", "1"]) == 0
-    return (out / "runs.csv").read_bytes()
+    """The runs.csv that ``leaderboard ARGS --jobs 1`` writes (its runs and table, without the report)."""
+    specs, _ = _leaderboard_plan(build_parser().parse_args(["leaderboard", *args, "--jobs", "1"]))
+    outcome = run_all(specs, RunStore(out / "store"), jobs=1, progress=False)
+    return runs_table(outcome.records).to_csv(index=False).encode()
 
 
 def workers_of(process_id: int) -> list[psutil.Process]:
