@@ -79,3 +79,34 @@ def test_the_sb3_adapter_steps_as_sb3s_dummy_vec_env_and_trains():
                 np.testing.assert_array_equal(info_a["terminal_observation"], info_b["terminal_observation"])
                 assert info_a["TimeLimit.truncated"] == info_b["TimeLimit.truncated"]
     PPO("MlpPolicy", ours, n_steps=16, batch_size=24, n_epochs=1, seed=0, device="cpu").learn(96)
+
+
+def test_evaluate_policy_many_gives_each_scenarios_own_episode_bit_for_bit():
+    from thermal_env import evaluate_policy, evaluate_policy_many, scenario_family
+
+    family = scenario_family("perturbed", 3, 7)
+    weights = np.linspace(-0.02, 0.02, 35)
+
+    def policy(obs):  # any deterministic function of the observation, applied row by row
+        return np.tanh(np.atleast_2d(obs) @ weights)[:, None]
+
+    kwargs = {"action_type": "heater", "control_interval_s": 1.0, "observation": "markov", "markov_window_s": 30.0}
+    many = evaluate_policy_many(policy, [*family, "disturbance"], **kwargs)
+    single = [evaluate_policy(lambda o: policy(o)[0], mode, **kwargs) for mode in [*family, "disturbance"]]
+    assert many == single
+    with pytest.raises(ValueError, match="give markov_window_s to fix the size"):
+        evaluate_policy_many(policy, family, **{**kwargs, "markov_window_s": None})
+    with pytest.raises(ValueError, match="modes must hold at least one"):
+        evaluate_policy_many(policy, [], **kwargs)
+
+
+def test_the_markov_window_fixes_the_observation_size():
+    from thermal_env import ThermalFOPDTEnv, scenario_family
+
+    plant = scenario_family("perturbed", 1, 7)[0]
+    assert ThermalFOPDTEnv(plant, observation="markov", control_interval_s=1.0).pipeline_length != 30
+    env = ThermalFOPDTEnv(plant, observation="markov", control_interval_s=1.0, markov_window_s=30.0)
+    assert env.pipeline_length == 30 and env.observation_space.shape == (35,)
+    for bad in (0.0, -1.0, 2000.0, True, "30"):
+        with pytest.raises(ValueError, match=r"markov_window_s must be a number of seconds in \(0, 1000\]"):
+            ThermalFOPDTEnv(observation="markov", markov_window_s=bad)

@@ -11,7 +11,7 @@ from .fuzzy import fuzzy_infer
 from .gains import DEFAULT_GAINS, GAIN_NAMES, GainSet
 from .loop import ClosedLoop
 from .policy import FuzzyPIDPolicy
-from .rollout import evaluate_policy, simulate_policy
+from .rollout import evaluate_policy, evaluate_policy_many, simulate_policy
 from .scenario import COMPOSITE_PLANT, NOMINAL_PLANT, SCENARIOS, Drift, PlantParams, Scenario, as_scenario
 from .spec import MODES, N_SAMPLES, VERSION
 
@@ -44,6 +44,7 @@ __all__ = [
     "evaluate",
     "evaluate_batch",
     "evaluate_policy",
+    "evaluate_policy_many",
     "fuzzy_infer",
     "metric_names",
     "physical_floor",

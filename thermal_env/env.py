@@ -84,7 +84,8 @@ class ThermalFOPDTEnv(gym.Env):
     | 5 ... 4 + n | u averaged over each of the last n control intervals, oldest first (0 before 0 s) | heater units | [0, 200] |
 
     n = ceil(tau / control interval) for the scenario's dead time tau (the upper end of
-    ``randomize["dead_time_s"]`` if that is drawn): 30 values at 1 s on the benchmark's plants.
+    ``randomize["dead_time_s"]`` if that is drawn, or ``markov_window_s`` if given): 30 values
+    at 1 s on the benchmark's plants.
     In ``heater`` mode each value is the command the agent sent for that interval, so
     (y, the pipeline) is the plant's whole state; in ``gains`` mode it is the interval's mean of
     the PID's per-sample commands, and the controller's own state is entries 2 (I) and 1 (ec,
@@ -134,6 +135,10 @@ class ThermalFOPDTEnv(gym.Env):
       RGB uint8 image.
     * ``observation`` ("default"): "default" (the five entries) or "markov" (with the dead-time
       pipeline, see Observation Space).
+    * ``markov_window_s`` (None): with ``observation="markov"``, the seconds of past commands to
+      append (n = ceil(window / control interval)); by default the scenario's dead time. Fix it
+      to run an agent trained on one dead time on plants with another: its observation keeps
+      the size it was trained with (the most recent commands).
 
     ## Version History
 
@@ -154,6 +159,7 @@ class ThermalFOPDTEnv(gym.Env):
         randomize: dict[str, tuple[float, float]] | None = None,
         render_mode: str | None = None,
         observation: str = "default",
+        markov_window_s: float | None = None,
     ) -> None:
         self.scenario = as_scenario(mode)
         self.mode = mode if isinstance(mode, str) else self.scenario.name
@@ -175,8 +181,8 @@ class ThermalFOPDTEnv(gym.Env):
             raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
         self.observation_type = observation
         #: Commands in the dead-time pipeline that the Markov observation appends (one per control interval).
-        self.pipeline_length = _pipeline_length(self.scenario, self.randomize, self.steps_per_action) if (
-            observation == "markov") else 0
+        self.pipeline_length = _pipeline_length(self.scenario, self.randomize, self.steps_per_action,
+                                                markov_window_s) if observation == "markov" else 0
 
         n_act = 3 if action_type == "gains" else 1
         self._n_actions = n_act
@@ -251,9 +257,17 @@ class ThermalFOPDTEnv(gym.Env):
         return dataclasses.replace(self.scenario, plant=dataclasses.replace(self.scenario.plant, **drawn))
 
 
-def _pipeline_length(scenario: Scenario, randomize: dict, samples_per_interval: int) -> int:
-    """Control intervals that cover the longest dead time the env can draw."""
-    dead_time_s = randomize.get("dead_time_s", (0.0, scenario.plant.dead_time_s))[1]
+def _pipeline_length(scenario: Scenario, randomize: dict, samples_per_interval: int,
+                     window_s: float | None = None) -> int:
+    """Control intervals that cover ``window_s``, by default the longest dead time the env can draw."""
+    if window_s is None:
+        dead_time_s = randomize.get("dead_time_s", (0.0, scenario.plant.dead_time_s))[1]
+    elif isinstance(window_s, bool) or not isinstance(window_s, (int, float, np.integer, np.floating)) or not (
+            0.0 < window_s <= N_SAMPLES * SAMPLE_TIME_S):
+        raise ValueError(f"markov_window_s must be a number of seconds in (0, {N_SAMPLES * SAMPLE_TIME_S:g}], "
+                         f"got {window_s!r}")
+    else:
+        dead_time_s = float(window_s)
     samples = min(math.ceil(dead_time_s / SAMPLE_TIME_S - 1e-9), N_SAMPLES)
     return math.ceil(samples / samples_per_interval)
 

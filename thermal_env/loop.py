@@ -175,7 +175,8 @@ def _pipeline(record: np.ndarray, k: int, n_intervals: int, samples_per_interval
     commands = np.zeros((record.shape[0], n_samples))
     start = max(0, k - n_samples)
     commands[:, n_samples - (k - start):] = record[:, 1, start:k]
-    return commands.reshape(record.shape[0], n_intervals, samples_per_interval).mean(axis=2)
+    # sum / count is what np.mean computes, bit for bit, without its 10 us of Python per call
+    return commands.reshape(record.shape[0], n_intervals, samples_per_interval).sum(axis=2) / samples_per_interval
 
 
 class ClosedLoops:

@@ -11,8 +11,9 @@ from .env import ThermalFOPDTEnv
 from .evaluate import Trajectory
 from .scenario import Scenario
 from .spec import N_SAMPLES, SAMPLE_TIME_S
+from .vector import ThermalFOPDTVectorEnv
 
-__all__ = ["evaluate_policy", "simulate_policy"]
+__all__ = ["evaluate_policy", "evaluate_policy_many", "simulate_policy"]
 
 
 def evaluate_policy(
@@ -24,6 +25,8 @@ def evaluate_policy(
     control_interval_s: float = SAMPLE_TIME_S,
     noise_std_c: float = 0.0,
     seed: int | None = 0,
+    observation: str = "default",
+    markov_window_s: float | None = None,
 ) -> dict[str, float]:
     """Roll ``policy`` through one episode of ``ThermalFOPDT-v0``; the metrics of ``evaluate``.
 
@@ -46,6 +49,9 @@ def evaluate_policy(
         Measurement noise (degC); drawn from ``seed``. The metrics are on the true temperature.
     seed : int or None
         Passed to ``env.reset``.
+    observation, markov_window_s
+        The env's observation (``"default"`` or ``"markov"``) and Markov window, see
+        ``ThermalFOPDTEnv``.
 
     Returns
     -------
@@ -58,7 +64,9 @@ def evaluate_policy(
     >>> evaluate_policy(FuzzyPIDPolicy(DEFAULT_GAINS), "composite", gains=DEFAULT_GAINS) == evaluate(DEFAULT_GAINS, "composite")
     True
     """
-    return _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, record=False)[0]
+    env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
+                          noise_std_c=noise_std_c, observation=observation, markov_window_s=markov_window_s)
+    return _rollout(policy, env, seed)[0]
 
 
 def simulate_policy(
@@ -70,21 +78,84 @@ def simulate_policy(
     control_interval_s: float = SAMPLE_TIME_S,
     noise_std_c: float = 0.0,
     seed: int | None = 0,
+    observation: str = "default",
+    markov_window_s: float | None = None,
 ) -> Trajectory:
     """Roll ``policy`` through one episode as :func:`evaluate_policy` does; its :class:`Trajectory`.
 
     The arguments are :func:`evaluate_policy`'s; the trajectory holds every 0.1 s sample and
     the metrics, like :func:`~thermal_env.simulate` for a gain set.
     """
-    metrics, loop = _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, record=True)
+    env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
+                          noise_std_c=noise_std_c, observation=observation, markov_window_s=markov_window_s,
+                          render_mode="rgb_array")
+    metrics, loop = _rollout(policy, env, seed)
     return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **loop.trajectory())
 
 
-def _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, seed, *, record: bool):
+def evaluate_policy_many(
+    policy: Callable[[np.ndarray], Any],
+    modes,
+    *,
+    action_type: str = "gains",
+    gains=None,
+    control_interval_s: float = SAMPLE_TIME_S,
+    noise_std_c: float = 0.0,
+    seed: int | None = 0,
+    observation: str = "default",
+    markov_window_s: float | None = None,
+) -> list[dict[str, float]]:
+    """Roll one batched ``policy`` through an episode of every mode at once; each episode's metrics.
+
+    The episodes advance in lockstep, one native vector env per scenario (the lanes of a vector
+    env share their plant), so the policy is called once per step for all of them: a neural
+    policy scored on hundreds of plants costs one forward pass per step, not hundreds. Each
+    episode gives the bits :func:`evaluate_policy` gives for the same policy and scenario.
+
+    Parameters
+    ----------
+    policy : callable
+        ``policy(observations) -> actions`` on arrays: (n_modes, observation size) float32 to
+        (n_modes, action size). With ``reset()``, it is called before the episodes.
+    modes : sequence of str or Scenario
+        The plants, at least one. With ``observation="markov"`` their dead times may differ only
+        if ``markov_window_s`` fixes the observation's size.
+    action_type, gains, control_interval_s, noise_std_c, seed, observation, markov_window_s
+        As :func:`evaluate_policy`; ``seed`` seeds every episode alike.
+
+    Returns
+    -------
+    list of dict of str to float
+        The metrics of each mode's episode, in the order of ``modes``.
+    """
+    modes = list(modes)
+    if not modes:
+        raise ValueError("modes must hold at least one mode or Scenario")
+    if not callable(policy):
+        raise ValueError(f"policy must be callable (observations -> actions), got {policy!r}")
+    envs = [ThermalFOPDTVectorEnv(1, mode=mode, action_type=action_type, gains=gains,
+                                  control_interval_s=control_interval_s, noise_std_c=noise_std_c,
+                                  observation=observation, markov_window_s=markov_window_s) for mode in modes]
+    sizes = sorted({env.single_observation_space.shape[0] for env in envs})
+    if len(sizes) > 1:
+        raise ValueError(f"the modes' Markov observations have sizes {sizes} (their dead times differ): "
+                         "give markov_window_s to fix the size")
+    reset = getattr(policy, "reset", None)
+    if callable(reset):
+        reset()
+    obs = np.concatenate([env.reset(seed=seed)[0] for env in envs])
+    while True:
+        actions = np.asarray(policy(obs), dtype=np.float64).reshape(len(envs), -1)
+        steps = [env.step(actions[i : i + 1]) for i, env in enumerate(envs)]
+        if steps[0][3][0]:  # one horizon: every episode ends at the same step
+            return [{name: float(values[0]) for name, values in step[4]["metrics"].items() if not name.startswith("_")}
+                    for step in steps]
+        obs = np.concatenate([step[0] for step in steps])
+
+
+def _rollout(policy, env: ThermalFOPDTEnv, seed):
     if not callable(policy):
         raise ValueError(f"policy must be callable (observation -> action), got {policy!r}")
-    env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
-                          noise_std_c=noise_std_c, render_mode="rgb_array" if record else None)
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
@@ -92,4 +163,4 @@ def _rollout(policy, mode, action_type, gains, control_interval_s, noise_std_c, 
     while True:
         obs, _, terminated, truncated, info = env.step(policy(obs))
         if terminated or truncated:
-            return info["metrics"], env._loop  # the recording ClosedLoop, when record
+            return info["metrics"], env._loop  # the recording ClosedLoop, with render_mode

@@ -7,8 +7,10 @@ instead of N Python ``step`` calls. It gives the same observations, rewards and 
 single envs in a ``SyncVectorEnv`` seeded alike (``tests/test_vector_env.py``).
 
 * Arguments: the single env's (``mode``, ``action_type``, ``gains``, ``control_interval_s``,
-  ``noise_std_c``, ``observation``) for every env; ``randomize`` is not available (each env
-  would need a plant of its own, and the lanes share one): use ``vectorization_mode="sync"``.
+  ``noise_std_c``, ``observation``, ``markov_window_s``) for every env; ``randomize`` is not
+  available (each env would need a plant of its own, and the lanes share one): use
+  ``vectorization_mode="sync"``. ``thermal_env.evaluate_policy_many`` steps one vector env per
+  scenario in lockstep, for a policy scored on many plants.
 * Seeding: ``reset(seed=s)`` seeds env i with ``s + i`` (a list gives each env its own), as
   ``SyncVectorEnv`` does; each env's measurement noise comes from its own generator.
 * Autoreset: Gymnasium 1.x's default, next-step: the step after an episode ends resets that env,
@@ -41,7 +43,8 @@ class ThermalFOPDTVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, mode="nominal", action_type: str = "gains", gains=None,
                  control_interval_s: float = SAMPLE_TIME_S, noise_std_c: float = 0.0, observation: str = "default",
-                 randomize: dict | None = None, max_episode_steps: int | None = None, render_mode: str | None = None
+                 markov_window_s: float | None = None, randomize: dict | None = None,
+                 max_episode_steps: int | None = None, render_mode: str | None = None
                  ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
@@ -53,7 +56,7 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         # One single env validates the arguments and defines the spaces and the observation.
         self._template = t = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains,
                                              control_interval_s=control_interval_s, noise_std_c=noise_std_c,
-                                             observation=observation)
+                                             observation=observation, markov_window_s=markov_window_s)
         self.num_envs = int(num_envs)
         self.single_observation_space, self.single_action_space = t.observation_space, t.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
