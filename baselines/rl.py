@@ -1,0 +1,365 @@
+"""RL agents (stable-baselines3 PPO and SAC) on ``ThermalFOPDT-v0``: train, cache, evaluate (extra ``rl``).
+
+An agent is an algorithm and an env of :mod:`baselines.zoo` (``heater``, ``gains_residual``,
+``gains_wide``), with the hyperparameters of ``hyperparams/<algo>.yml`` (RL Zoo's format, keyed
+by the env id). Each is trained on the nominal mode with five seeds, on the native vector env
+(:class:`baselines.sb3_vec_env.SB3VecEnv`, ``n_envs`` episodes per kernel call), for a budget in
+**episodes**; a snapshot is saved at each budget of :data:`BUDGETS_EPISODES` it reaches, and the
+deterministic policy's nominal cost is recorded at every point of :data:`CURVE_EPISODES` (the
+learning curve against training episodes, on the optimisers' axis of evaluations).
+
+Agents live in ``results/rl/<agent>/seed-<k>/``: ``config.json`` (the recipe, with a digest of the
+code of ``thermal_env`` and of this module), ``training.json`` (time, steps/s, the curve) and one
+``episodes-<B>/`` per budget with the policy (``policy.pth``, SB3's ``policy.save``; load it with
+``ActorCriticPolicy.load`` or ``SACPolicy.load``) and the observation statistics (``vecnormalize.pkl``). An agent whose recipe or
+code changed is trained again; a training writes into a ``.partial`` directory renamed at the end,
+so an interrupted one is never taken for a finished agent. ``torch.set_num_threads(1)``: on two
+cores torch's default threads are 10-25x slower.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from thermal_env import VERSION, Scenario, evaluate_policy_many, simulate_policy
+from thermal_env.provenance import code_digest
+
+__all__ = ["AgentRecipe", "TrainedAgent", "AGENTS", "BUDGETS_EPISODES", "CURVE_EPISODES", "SEEDS", "DEFAULT_DIR",
+           "HYPERPARAMS_DIR", "recipe", "snapshot_budgets", "train", "load", "load_or_train", "is_cached", "evaluate_agent",
+           "evaluate_agent_many", "agent_trajectory", "tiny", "train_many", "agent_dir"]
+
+DEFAULT_DIR = Path("results") / "rl"
+HYPERPARAMS_DIR = Path(__file__).resolve().parent.parent / "hyperparams"
+_INSTALL_HINT = "RL agents need the 'rl' extra: pip install -c constraints.txt 'thermal-fopdt-bench[rl]'"
+
+#: agent name -> (algorithm, env id of baselines.zoo)
+AGENTS: dict[str, tuple[str, str]] = {
+    "ppo_heater": ("ppo", "ThermalFOPDTHeater-v0"),
+    "ppo_gains_residual": ("ppo", "ThermalFOPDTGainsResidual-v0"),
+    "ppo_gains_wide": ("ppo", "ThermalFOPDTGainsWide-v0"),
+    "sac_heater": ("sac", "ThermalFOPDTHeater-v0"),
+    "sac_gains_residual": ("sac", "ThermalFOPDTGainsResidual-v0"),
+    "sac_gains_wide": ("sac", "ThermalFOPDTGainsWide-v0"),
+}
+#: the training seeds of the committed agents; the hyperparameter search used others (100, 101).
+SEEDS = (0, 1, 2, 3, 4)
+#: the leaderboard's budgets: the optimisers' 600 evaluations, and five times more.
+BUDGETS_EPISODES = (600, 3000)
+#: training episodes at which the deterministic policy's nominal cost is recorded.
+CURVE_EPISODES = (0, 50, 100, 200, 300, 400, 600, 1000, 1500, 2000, 3000)
+_KEYS_NOT_FOR_SB3 = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs")
+
+
+@dataclass(frozen=True)
+class AgentRecipe:
+    """Everything that determines a trained agent."""
+
+    name: str
+    algo: str
+    env_id: str
+    seed: int
+    n_envs: int
+    budget_episodes: int
+    hyperparams: dict = field(default_factory=dict)  # the SB3 constructor's keyword arguments
+    normalize: dict = field(default_factory=dict)  # VecNormalize's keyword arguments
+
+    def env_kwargs(self) -> dict:
+        from baselines.zoo import AGENT_ENVS
+
+        return dict(AGENT_ENVS[self.env_id])
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "algo": self.algo, "env_id": self.env_id, "env_kwargs": self.env_kwargs(),
+                "seed": self.seed, "n_envs": self.n_envs, "budget_episodes": self.budget_episodes,
+                "hyperparams": self.hyperparams, "normalize": self.normalize, "env_version": VERSION,
+                "code": code_digest("thermal_env", "baselines.rl", "baselines.zoo", "baselines.sb3_vec_env")}
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:12]
+
+
+def read_hyperparams(algo: str, env_id: str, directory: Path = HYPERPARAMS_DIR) -> dict:
+    """The RL Zoo entry of ``env_id`` in ``<directory>/<algo>.yml``."""
+    import yaml
+
+    path = Path(directory) / f"{algo}.yml"
+    entries = yaml.safe_load(path.read_text())
+    if env_id not in entries:
+        raise ValueError(f"{path} has no entry for {env_id!r}; it has {sorted(entries)}")
+    return dict(entries[env_id])
+
+
+def recipe(name: str, seed: int = 0, budget_episodes: int | None = None, overrides: dict | None = None,
+           directory: Path = HYPERPARAMS_DIR) -> AgentRecipe:
+    """The recipe of agent ``name`` (a key of :data:`AGENTS`) from its YAML entry.
+
+    ``budget_episodes`` defaults to the entry's ``n_timesteps`` over the 1 000 steps of an
+    episode; ``overrides`` replace entries of the YAML (the hyperparameter search's variants).
+    """
+    if name not in AGENTS:
+        raise ValueError(f"agent must be one of {sorted(AGENTS)}, got {name!r}")
+    algo, env_id = AGENTS[name]
+    entry = {**read_hyperparams(algo, env_id, directory), **(overrides or {})}
+    n_envs = int(entry.get("n_envs", 1))
+    steps = _episode_steps(env_id)
+    budget = int(budget_episodes if budget_episodes is not None else round(float(entry["n_timesteps"]) / steps))
+    if budget < 1 or budget % n_envs:
+        raise ValueError(f"budget_episodes must be a positive multiple of n_envs = {n_envs}, got {budget}")
+    normalize = entry.get("normalize", False)
+    normalize = {} if normalize is False else ({"norm_obs": True, "norm_reward": True} if normalize is True else
+                                               dict(normalize))
+    hyper = {k: v for k, v in entry.items() if k not in _KEYS_NOT_FOR_SB3}
+    return AgentRecipe(name, algo, env_id, int(seed), n_envs, budget, hyper, normalize)
+
+
+def tiny(name: str, seed: int = 0) -> AgentRecipe:
+    """A recipe of a few seconds (tests and ``--quick``): 4 envs, 8 episodes, small updates."""
+    small = {"n_envs": 4}
+    small.update({"n_steps": 250, "batch_size": 500, "n_epochs": 1} if AGENTS[name][0] == "ppo" else
+                 {"learning_starts": 500, "batch_size": 64, "buffer_size": 20_000, "train_freq": 10, "gradient_steps": 1})
+    return recipe(name, seed, budget_episodes=8, overrides=small)
+
+
+def _episode_steps(env_id: str) -> int:
+    from baselines.zoo import AGENT_ENVS
+    from thermal_env.spec import N_SAMPLES
+
+    samples = round(AGENT_ENVS[env_id]["control_interval_s"] / 0.1)
+    return -(-N_SAMPLES // samples)
+
+
+@dataclass
+class TrainedAgent:
+    """A trained (or reloaded) agent at one budget, and what its training measured."""
+
+    recipe: AgentRecipe
+    budget_episodes: int
+    model: object
+    normalizer: object | None
+    info: dict
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Deterministic actions for a batch (n, size) of raw observations (or one observation)."""
+        batch = np.atleast_2d(obs)
+        if self.normalizer is not None:
+            batch = self.normalizer.normalize_obs(batch)
+        action, _ = self.model.predict(batch, deterministic=True)
+        return action if np.ndim(obs) > 1 else action[0]
+
+
+def _require_sb3():
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch
+    except ImportError as err:
+        raise ImportError(_INSTALL_HINT) from err
+    torch.set_num_threads(1)
+
+
+def agent_dir(r: AgentRecipe, root: Path = DEFAULT_DIR) -> Path:
+    return Path(root) / r.name / f"seed-{r.seed}"
+
+
+def snapshot_budgets(r: AgentRecipe) -> list[int]:
+    """The budgets (episodes) at which ``r`` is saved: those of :data:`BUDGETS_EPISODES` it reaches, and its own."""
+    return sorted({b for b in BUDGETS_EPISODES if b <= r.budget_episodes} | {r.budget_episodes})
+
+
+def is_cached(r: AgentRecipe, root: Path = DEFAULT_DIR) -> bool:
+    """Whether ``root`` holds a finished agent of exactly this recipe and code."""
+    directory = agent_dir(r, root)
+    try:
+        same = json.loads((directory / "config.json").read_text()) == json.loads(json.dumps(r.as_dict()))
+    except (OSError, ValueError):
+        return False
+    return same and (directory / "training.json").is_file() and all(
+        (directory / f"episodes-{b}" / "policy.pth").is_file() for b in snapshot_budgets(r))
+
+
+def train(r: AgentRecipe, root: Path = DEFAULT_DIR, progress: bool = False) -> dict:
+    """Train ``r`` and save its snapshots, config and learning curve; its ``training.json``."""
+    _require_sb3()
+    directory = agent_dir(r, root)
+    partial = directory.with_name(f"{directory.name}.partial-{os.getpid()}")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    try:
+        info = _train_into(r, partial, progress)
+    except BaseException:  # Ctrl-C included: nothing half-trained is left to be found
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+    shutil.rmtree(directory, ignore_errors=True)
+    os.replace(partial, directory)
+    return info
+
+
+def train_many(recipes: list[AgentRecipe], root: Path = DEFAULT_DIR, jobs: int = 1) -> list[dict]:
+    """Train ``recipes``, ``jobs`` at a time in fresh processes (one core each); their ``training.json``.
+
+    Each agent is saved when it finishes, so an interrupted call keeps the finished ones.
+    """
+    if jobs <= 1 or len(recipes) <= 1:
+        return [train(r, root, progress=False) for r in recipes]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn, not fork: torch and the compiled kernel's threads do not survive a fork
+    with ProcessPoolExecutor(min(jobs, len(recipes)), mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(train, recipes, [root] * len(recipes)))
+
+
+def _make_venv(r: AgentRecipe):
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import baselines.zoo  # noqa: F401  (registers the agents' env ids)
+    from baselines.sb3_vec_env import SB3VecEnv
+
+    venv = SB3VecEnv(gym.make_vec("ThermalFOPDT-v0", num_envs=r.n_envs, vectorization_mode="vector_entry_point",
+                                  **r.env_kwargs()), seed=r.seed)
+    if r.normalize:
+        venv = VecNormalize(venv, gamma=r.hyperparams.get("gamma", 0.99), **r.normalize)
+    return venv
+
+
+def _model(r: AgentRecipe, venv):
+    from stable_baselines3 import PPO, SAC
+
+    cls = {"ppo": PPO, "sac": SAC}[r.algo]
+    kwargs = dict(r.hyperparams)
+    if "policy_kwargs" in kwargs:
+        kwargs["policy_kwargs"] = dict(kwargs["policy_kwargs"])
+    return cls("MlpPolicy", venv, seed=r.seed, device="cpu", verbose=0, **kwargs)
+
+
+def _train_into(r: AgentRecipe, directory: Path, progress: bool) -> dict:
+    venv = _make_venv(r)
+    model = _model(r, venv)
+    callback = _Snapshots(r, directory, progress)
+    start = time.perf_counter()
+    model.learn(total_timesteps=r.budget_episodes * _episode_steps(r.env_id) + r.n_envs, callback=callback.sb3())
+    seconds = time.perf_counter() - start
+    steps = r.budget_episodes * _episode_steps(r.env_id)
+    info = {"train_seconds": seconds, "env_steps": steps, "env_steps_per_s": steps / seconds,
+            "episodes": callback.episodes, "curve": callback.curve, "train_costs": callback.train_costs}
+    (directory / "config.json").write_text(json.dumps(r.as_dict(), indent=2, sort_keys=True) + "\n")
+    (directory / "training.json").write_text(json.dumps(info, indent=2) + "\n")
+    return info
+
+
+class _Snapshots:
+    """Counts finished episodes; records the deterministic nominal cost at :data:`CURVE_EPISODES`,
+    saves a snapshot at each budget and stops the training at the last one."""
+
+    def __init__(self, r: AgentRecipe, directory: Path, progress: bool) -> None:
+        self.r, self.directory, self.progress = r, directory, progress
+        self.episodes = 0
+        self.curve: list[list[float]] = []
+        self.train_costs: list[list[float]] = []
+        self.budgets = snapshot_budgets(r)
+
+    def record(self, model, venv) -> None:
+        agent = TrainedAgent(self.r, self.episodes, model, _normalizer(venv), {})
+        if self.episodes in CURVE_EPISODES or self.episodes in self.budgets:
+            self.curve.append([self.episodes, evaluate_agent(agent, "nominal")["cost"]])
+        if self.episodes in self.budgets:
+            snapshot = self.directory / f"episodes-{self.episodes}"
+            snapshot.mkdir(exist_ok=True)
+            model.policy.save(snapshot / "policy.pth")  # the policy alone: what evaluation needs, a few dozen kB
+            if agent.normalizer is not None:
+                agent.normalizer.save(str(snapshot / "vecnormalize.pkl"))
+
+    def sb3(self):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        outer = self
+
+        class Callback(BaseCallback):
+            def _on_training_start(self) -> None:
+                outer.record(self.model, self.training_env)
+
+            def _on_step(self) -> bool:
+                dones = self.locals["dones"]
+                if not dones.any():
+                    return True
+                costs = [info["metrics"]["cost"] for info, done in zip(self.locals["infos"], dones, strict=True) if done]
+                outer.episodes += len(costs)
+                outer.train_costs.append([outer.episodes, float(np.median(costs))])
+                outer.record(self.model, self.training_env)
+                if outer.progress:
+                    print(f"  {outer.r.name} seed {outer.r.seed}: {outer.episodes}/{outer.r.budget_episodes} episodes",
+                          flush=True)
+                return outer.episodes < outer.r.budget_episodes
+
+        return Callback()
+
+
+def _normalizer(venv):
+    """The env's ``VecNormalize``, or None: its ``normalize_obs`` does not update the statistics."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return venv if isinstance(venv, VecNormalize) else None
+
+
+def load(r: AgentRecipe, budget_episodes: int, root: Path = DEFAULT_DIR) -> TrainedAgent:
+    """The saved snapshot of ``r`` at ``budget_episodes`` (see :func:`is_cached`)."""
+    _require_sb3()
+    import pickle
+
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    directory = agent_dir(r, root)
+    snapshot = directory / f"episodes-{budget_episodes}"
+    if not (snapshot / "policy.pth").is_file():
+        raise ValueError(f"no snapshot at {budget_episodes} episodes in {directory}; it has "
+                         f"{sorted(p.name for p in directory.glob('episodes-*'))}")
+    model = {"ppo": ActorCriticPolicy, "sac": SACPolicy}[r.algo].load(snapshot / "policy.pth", device="cpu")
+    normalizer = None
+    if (snapshot / "vecnormalize.pkl").is_file():
+        with open(snapshot / "vecnormalize.pkl", "rb") as fh:
+            normalizer = pickle.load(fh)  # noqa: S301 (our own file; VecNormalize.load needs a venv we do not use)
+        normalizer.training, normalizer.norm_reward = False, False
+    info = json.loads((directory / "training.json").read_text())
+    return TrainedAgent(r, budget_episodes, model, normalizer, info)
+
+
+def load_or_train(r: AgentRecipe, budget_episodes: int, root: Path = DEFAULT_DIR, progress: bool = False) -> TrainedAgent:
+    """The snapshot at ``budget_episodes`` of the agent saved for exactly ``r``, trained first if need be."""
+    if not is_cached(r, root):
+        train(r, root, progress)
+    return load(r, budget_episodes, root)
+
+
+def _env_kwargs(agent: TrainedAgent) -> dict:
+    kwargs = agent.recipe.env_kwargs()
+    kwargs["gains"] = np.array(kwargs["gains"]) if "gains" in kwargs else None
+    return kwargs
+
+
+def evaluate_agent_many(agent: TrainedAgent, modes) -> list[dict[str, float]]:
+    """The deterministic agent's metrics on each mode or Scenario, all episodes in lockstep.
+
+    The policy sees the episodes' observations as one batch; torch's matrix products round a batch
+    in another order than a single row, so a cost may differ from :func:`evaluate_agent`'s in the
+    last bits (1e-10 relative, measured), never more than the float32 network itself resolves.
+    """
+    return evaluate_policy_many(agent.act, modes, **_env_kwargs(agent))
+
+
+def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dict[str, float]:
+    """The deterministic agent's metrics for one episode in ``mode``."""
+    return evaluate_agent_many(agent, [mode])[0]
+
+
+def agent_trajectory(agent: TrainedAgent, mode: str | Scenario = "nominal"):
+    """The agent's deterministic episode in ``mode`` as a :class:`thermal_env.Trajectory`."""
+    return simulate_policy(agent.act, mode, **_env_kwargs(agent))

@@ -1,0 +1,73 @@
+"""The RL agents' environments, registered as Gymnasium ids, so that RL Baselines3 Zoo trains them.
+
+Each id is ``ThermalFOPDT-v0`` with the keyword arguments of one agent (action type, the Markov
+observation, the 1 s control interval and, for the gains agents, the base gains and their
+authority). ``hyperparams/ppo.yml`` and ``hyperparams/sac.yml`` are keyed by these ids, in RL Zoo's
+format, so::
+
+    python -m rl_zoo3.train --algo ppo --env ThermalFOPDTHeater-v0 --gym-packages baselines.zoo \\
+        --conf-file hyperparams/ppo.yml
+
+trains the PPO heater agent with the committed hyperparameters (on SB3's ``DummyVecEnv``;
+``thermal-bench train-rl`` trains the same agents on the native vector env, about 35x faster).
+
+The gains agents (``docs/baselines.md``):
+
+* ``residual``: a residual on the Cohen-Coon PID (the best tuning rule on the nominal plant,
+  no evaluation spent), each gain within +-50 % of it: K = K_CC (1 + 0.5 phi).
+* ``wide``: phi spans the optimisers' whole search box, K = lower + (upper - lower)(1 + phi) / 2,
+  so every tuned controller of the leaderboard is one constant action away.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from baselines.tuning_rules import cohen_coon
+from thermal_env import GainSet
+from thermal_env.env import ThermalFOPDTEnv
+
+__all__ = ["AGENT_ENVS", "register_agent_envs", "residual_gains", "wide_gains"]
+
+#: seconds per decision of every agent: 10 samples, 1 000 decisions per episode (docs/baselines.md).
+CONTROL_INTERVAL_S = 1.0
+#: the Markov observation's window, fixed so that an agent keeps its input size on plants with other dead times.
+MARKOV_WINDOW_S = 30.0
+RESIDUAL_AUTHORITY = 0.5
+
+
+def residual_gains() -> np.ndarray:
+    """Base gains of the residual agent: Cohen-Coon's PID, phi = +-1 moving each gain by +-50 %."""
+    kp, ki, kd = (cohen_coon().to_array()[i] for i in range(3))
+    a = RESIDUAL_AUTHORITY
+    return GainSet(kp, ki, kd, 0.0, 0.0, a * kp, a * ki, a * kd).to_array()
+
+
+def wide_gains() -> np.ndarray:
+    """Base gains of the wide agent: the centre of the search box, phi = +-1 reaching its edges."""
+    lower, upper = GainSet.bounds()
+    centre, half = (lower + upper) / 2.0, (upper - lower) / 2.0
+    return np.array([centre[0], centre[1], centre[2], 0.0, 0.0, half[0], half[1], half[2]])
+
+
+def _common() -> dict:
+    return {"observation": "markov", "control_interval_s": CONTROL_INTERVAL_S, "markov_window_s": MARKOV_WINDOW_S}
+
+
+#: id -> the env keyword arguments of each agent.
+AGENT_ENVS: dict[str, dict] = {
+    "ThermalFOPDTHeater-v0": {"action_type": "heater", **_common()},
+    "ThermalFOPDTGainsResidual-v0": {"action_type": "gains", "gains": residual_gains().tolist(), **_common()},
+    "ThermalFOPDTGainsWide-v0": {"action_type": "gains", "gains": wide_gains().tolist(), **_common()},
+}
+
+
+def register_agent_envs() -> None:
+    """Register :data:`AGENT_ENVS` (again, harmlessly, if they are registered)."""
+    for env_id, kwargs in AGENT_ENVS.items():
+        if env_id not in gym.registry:
+            gym.register(env_id, entry_point=ThermalFOPDTEnv, kwargs=kwargs, disable_env_checker=True)
+
+
+register_agent_envs()
