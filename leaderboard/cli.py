@@ -83,31 +83,46 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_train_ppo(args: argparse.Namespace) -> int:
-    import dataclasses
+def cmd_train_rl(args: argparse.Namespace) -> int:
+    import time
 
-    from baselines import ppo
+    from baselines import rl
 
-    if args.timesteps is not None and args.timesteps < 1:
-        raise ValueError(f"--timesteps must be >= 1, got {args.timesteps}")
-    action_types = ("gains", "heater") if args.action_type == "both" else (args.action_type,)
+    agents = [a.strip() for a in args.agents.split(",") if a.strip()] if args.agents else list(rl.AGENTS)
+    unknown = sorted(set(agents) - set(rl.AGENTS))
+    if unknown:
+        raise ValueError(f"--agents: unknown agents {unknown}; valid: {sorted(rl.AGENTS)}")
+    if args.jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+    recipes = [rl.tiny(a, s) if args.tiny else rl.recipe(a, s) for a in agents for s in _seed_list(args.seeds)]
+    root = Path(args.out)
+    todo = [r for r in recipes if args.retrain or not rl.is_cached(r, root)]
+    start = time.perf_counter()
+    if todo:
+        print(f"training {len(todo)} agents ({len(recipes) - len(todo)} saved already), {args.jobs} at a time",
+              file=sys.stderr)
+        rl.train_many(todo, root, jobs=args.jobs)
     report = {}
-    for action_type in action_types:
-        base = ppo.TINY_CONFIG if args.tiny else ppo.default_config(action_type)
-        if args.timesteps is not None:
-            base = dataclasses.replace(base, total_timesteps=args.timesteps)
-        config = dataclasses.replace(base, action_type=action_type, seed=args.seed)
-        agent = ppo.train(config, Path(args.out)) if args.retrain else ppo.load_or_train(config, Path(args.out))
-        metrics = {mode: ppo.evaluate_agent(agent, mode) for mode in MODES}
-        report[action_type] = {"directory": str(agent.directory), "env_steps_per_s": agent.info["env_steps_per_s"],
-                               "train_seconds": agent.info["train_seconds"], "metrics": metrics}
-        if not args.json:
-            print(f"PPO action_type={action_type}: {agent.directory} "
-                  f"({config.total_timesteps} steps, {agent.info['env_steps_per_s']:,.0f} env steps/s when trained)")
-            print(_format_table(metrics))
+    for r in recipes:
+        info = json.loads((rl.agent_dir(r, root) / "training.json").read_text())
+        costs = {b: rl.evaluate_agent(rl.load(r, b, root))["cost"] for b in rl.snapshot_budgets(r)}
+        report[f"{r.name} seed {r.seed}"] = {"train_seconds": info["train_seconds"],
+                                            "env_steps_per_s": info["env_steps_per_s"], "nominal_cost": costs}
     if args.json:
         print(json.dumps(_json_safe(report), indent=2))
+    else:
+        for name, entry in report.items():
+            costs = ", ".join(f"{b} episodes: {c:,.0f}" for b, c in entry["nominal_cost"].items())
+            print(f"{name}: {entry['train_seconds']:.0f} s, {entry['env_steps_per_s']:,.0f} env steps/s; "
+                  f"nominal cost {costs}")
+    print(f"{len(todo)} trained in {time.perf_counter() - start:.0f} s", file=sys.stderr)
     return 0
+
+
+def _rl_agents() -> list[str]:
+    from baselines.rl import AGENTS
+
+    return list(AGENTS)
 
 
 def _seed_list(text: str) -> list[int]:
@@ -171,14 +186,14 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     specs, config = _leaderboard_plan(args)
-    out, ppo_dir = output_dirs(args)
+    out, rl_dir = output_dirs(args)
     ensure_writable(out, "--out")
-    if any(spec.kind == "ppo" for spec in specs):
-        ensure_writable(ppo_dir, "--ppo-dir")
+    if any(spec.kind == "rl" for spec in specs):
+        ensure_writable(rl_dir, "--rl-dir")
     store = RunStore(out / "store")
     jobs = args.jobs or (os.cpu_count() or 1)
     try:
-        outcome = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, ppo_dir=str(ppo_dir),
+        outcome = run_all(specs, store, jobs=jobs, dask_scheduler=args.dask_scheduler, rl_dir=str(rl_dir),
                           progress=not args.quiet)
     except Interrupted as stop:
         print(stop, file=sys.stderr)
@@ -203,16 +218,16 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
 
 def output_dirs(args: argparse.Namespace) -> tuple[Path, Path]:
-    """Where the leaderboard writes, and where it finds (or trains) the PPO agents.
+    """Where the leaderboard writes, and where it finds (or trains) the RL agents.
 
     ``--out`` defaults to ``results`` (the committed output), and to ``results/quick`` (ignored
-    by git) with ``--quick``. The agents are those committed in ``results/ppo`` whatever ``--out``
-    is, except with ``--quick``, whose small training budget gets ``OUT/ppo``; ``--ppo-dir`` wins.
+    by git) with ``--quick``. The agents are those committed in ``results/rl`` whatever ``--out``
+    is, except with the tiny recipes (``--quick``, ``--rl-tiny``), which get ``OUT/rl``; ``--rl-dir`` wins.
     """
     out = Path(args.out) if args.out else Path("results") / "quick" if args.quick else Path("results")
-    if args.ppo_dir:
-        return out, Path(args.ppo_dir)
-    return out, out / "ppo" if args.quick else Path("results") / "ppo"
+    if args.rl_dir:
+        return out, Path(args.rl_dir)
+    return out, out / "rl" if (args.quick or args.rl_tiny) else Path("results") / "rl"
 
 
 def _leaderboard_plan(args: argparse.Namespace):
@@ -224,8 +239,6 @@ def _leaderboard_plan(args: argparse.Namespace):
         raise ValueError(f"--budget must be >= 1, got {args.budget}")
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
-    if args.ppo_timesteps is not None and args.ppo_timesteps < 1:
-        raise ValueError(f"--ppo-timesteps must be >= 1, got {args.ppo_timesteps}")
     if args.dask_scheduler is not None and args.jobs is not None:
         raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
     long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "6"))
@@ -235,16 +248,18 @@ def _leaderboard_plan(args: argparse.Namespace):
     for name, value in (("--long-budget", long_budget), ("--best-known-budget", best_known_budget)):
         if value < 0:
             raise ValueError(f"{name} must be >= 0 (0 leaves those runs out), got {value}")
-    ppo_steps = args.ppo_timesteps if args.ppo_timesteps is not None else (4096 if args.quick else None)
+    rl_seeds = _seed_list(args.rl_seeds or ("1" if args.quick else "5"))
     names = [name.strip() for name in args.optimizers.split(",") if name.strip()] if args.optimizers else None
     specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
-                        include_baselines=not args.no_baselines, include_ppo=not args.no_ppo, ppo_timesteps=ppo_steps,
+                        include_baselines=not args.no_baselines, include_rl=not args.no_rl, rl_seeds=rl_seeds,
+                        rl_tiny=args.quick or args.rl_tiny,
                         include_beta=not args.no_beta, long_seeds=long_seeds, long_budget=long_budget,
                         best_known_budget=best_known_budget, robust_seeds=robust_seeds,
                         include_references=not args.no_references)
     return specs, {"seeds": len(seeds), "budget": args.budget, "objective": args.objective,
                    "long_seeds": len(long_seeds) if long_budget else 0, "long_budget": long_budget,
-                   "best_known_budget": best_known_budget, "robust_seeds": len(robust_seeds)}
+                   "best_known_budget": best_known_budget, "robust_seeds": len(robust_seeds),
+                   "rl_seeds": 0 if args.no_rl else len(rl_seeds)}
 
 
 def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
@@ -271,16 +286,15 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ev.set_defaults(func=cmd_evaluate)
 
-    tr = sub.add_parser("train-ppo", help="train (or reuse) the PPO agents; needs the 'rl' extra")
-    tr.add_argument("--action-type", default="both", choices=("gains", "heater", "both"),
-                    help="what the agent drives: the fuzzy corrections, the heater, or both agents (default: both)")
-    tr.add_argument("--timesteps", type=int, help="training steps (default: baselines.ppo.default_config's)")
-    tr.add_argument("--tiny", action="store_true", help="a few seconds of training, for smoke tests")
-    tr.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
-    tr.add_argument("--out", default=str(Path("results") / "ppo"), help="model cache directory (default: results/ppo)")
-    tr.add_argument("--retrain", action="store_true", help="train even if a model for this config is cached")
-    tr.add_argument("--json", action="store_true", help="print JSON instead of tables")
-    tr.set_defaults(func=cmd_train_ppo)
+    tr = sub.add_parser("train-rl", help="train (or reuse) the RL agents of baselines.rl; needs the 'rl' extra")
+    tr.add_argument("--agents", help=f"comma-separated subset of the agents (default: all): {', '.join(_rl_agents())}")
+    tr.add_argument("--seeds", default="5", help="training seeds: a count (default 5: seeds 0-4) or a list like 0,3")
+    tr.add_argument("--jobs", type=int, default=1, help="agents trained at a time, one core each (default: 1)")
+    tr.add_argument("--tiny", action="store_true", help="a few seconds of training per agent, for smoke tests")
+    tr.add_argument("--out", default=str(Path("results") / "rl"), help="agent directory (default: results/rl)")
+    tr.add_argument("--retrain", action="store_true", help="train even if the agent is saved for this recipe and code")
+    tr.add_argument("--json", action="store_true", help="print JSON instead of lines")
+    tr.set_defaults(func=cmd_train_rl)
 
     tu = sub.add_parser("tune", help="one optimiser run on the benchmark objective; prints the gains and metrics")
     tu.add_argument("--optimizer", default="lmpso", choices=optimizers.available(),
@@ -314,11 +328,12 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
     lb.add_argument("--quick", action="store_true",
-                    help="3 seeds and a small PPO budget, written to results/quick (not committed): about a minute")
-    lb.add_argument("--ppo-timesteps", type=int, help="PPO training steps, >= 1 (default: baselines.ppo.default_config's)")
-    lb.add_argument("--ppo-dir", help="PPO agent cache (default: results/ppo, the committed agents, whatever --out is; "
-                                      "OUT/ppo with --quick)")
-    lb.add_argument("--no-ppo", action="store_true", help="leave out the PPO agents")
+                    help="3 seeds, tiny RL agents, written to results/quick (not committed): about a minute")
+    lb.add_argument("--rl-seeds", help="training seeds of each RL agent (default 5; 1 with --quick) or a list")
+    lb.add_argument("--rl-tiny", action="store_true", help="the RL agents' few-second recipes (tests), in OUT/rl")
+    lb.add_argument("--rl-dir", help="RL agent directory (default: results/rl, the committed agents, whatever --out is; "
+                                     "OUT/rl with --quick or --rl-tiny)")
+    lb.add_argument("--no-rl", action="store_true", help="leave out the RL agents")
     lb.add_argument("--no-baselines", action="store_true", help="leave out the tuning rules and empirical fuzzy")
     lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")
     lb.add_argument("--quiet", action="store_true", help="no progress bar (for CI logs)")

@@ -32,14 +32,16 @@ BEST_KNOWN_SEARCHES = (("best_known[cmaes_ipop]", "cmaes", (("restarts", "ipop")
 
 
 def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
-                include_baselines: bool = True, include_ppo: bool = True, ppo_timesteps: int | None = None,
-                include_beta: bool = True, long_seeds: list[int] = (), long_budget: int = 0,
+                include_baselines: bool = True, include_rl: bool = True, rl_seeds: list[int] = (0, 1, 2, 3, 4),
+                rl_tiny: bool = False, include_beta: bool = True, long_seeds: list[int] = (), long_budget: int = 0,
                 best_known_budget: int = 0, robust_seeds: list[int] = (), include_references: bool = True
                 ) -> list[RunSpec]:
     """Every run of a leaderboard, longest first (so that parallel workers finish together).
 
     The main experiment (every optimiser over ``seeds`` with ``budget`` evaluations), the LMPSO
-    beta variants, the baselines and the PPO agents; with ``long_budget``, every optimiser again
+    beta variants, the baselines and the RL agents (each of ``baselines.rl.AGENTS`` over
+    ``rl_seeds`` at each budget it is saved at; ``rl_tiny``: the few-second recipes of
+    tests); with ``long_budget``, every optimiser again
     over ``long_seeds`` with that budget (the fixed-budget ranking at 10x the paper's budget);
     with ``best_known_budget``, the long searches of the best-known cost of ``objective`` and of
     every mode (:data:`BEST_KNOWN_SEARCHES`, seed 0); with ``robust_seeds``, every optimiser
@@ -73,10 +75,21 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
                   for beta in BETAS for seed in seeds]
     if include_baselines:
         specs += [RunSpec("baseline", name, name, robust_scores=scored) for name in baseline_names()]
-    if include_ppo:
-        from baselines.ppo import default_config
+    if include_rl:
+        specs += rl_specs(rl_seeds, rl_tiny, scored)
+    return specs
 
-        for action_type in ("gains", "heater"):
-            steps = ppo_timesteps or default_config(action_type).total_timesteps
-            specs.append(RunSpec("ppo", action_type, f"ppo_{action_type}", 0, steps))
+
+def rl_specs(seeds: list[int], tiny: bool = False, robust_scores: bool = False) -> list[RunSpec]:
+    """One run per RL agent, training seed and saved budget; the largest budget is scored on the robust track."""
+    from baselines import rl
+
+    specs = []
+    for agent in rl.AGENTS:
+        recipe = rl.tiny(agent) if tiny else rl.recipe(agent)
+        budgets = rl.snapshot_budgets(recipe)
+        options = (("tiny", True),) if tiny else ()
+        specs += [RunSpec("rl", agent, f"{agent}@{budget}", seed, budget, options=options,
+                          robust_scores=robust_scores and budget == budgets[-1])
+                  for seed in seeds for budget in budgets]
     return specs

@@ -16,7 +16,7 @@ from thermal_env.floors import full_heat_response
 from thermal_env.spec import N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
-           "runtime_ecdf", "test_cost_distributions", "cost_vs_ms",
+           "runtime_ecdf", "test_cost_distributions", "cost_vs_ms", "episodes_axis", "learning_curves",
            "display_name", "DISPLAY_NAMES"]
 
 #: How the figures name the controllers.
@@ -24,8 +24,10 @@ DISPLAY_NAMES = {
     "pso": "PSO (paper's settings)", "pso_constriction": "PSO (constriction)", "ipso": "IPSO", "lmpso": "LMPSO",
     "random": "random search", "cmaes": "CMA-ES", "de": "DE", "ngopt": "NGOpt", "pyswarms": "pyswarms PSO",
     "ziegler_nichols": "Ziegler-Nichols PID", "cohen_coon": "Cohen-Coon PID", "simc": "SIMC PI", "amigo": "AMIGO PID",
-    "itae_setpoint": "ITAE-rule PID", "empirical_fuzzy": "empirical fuzzy PID", "ppo_gains": "PPO (gains)",
-    "ppo_heater": "PPO (heater)", "best_known[cmaes_ipop]": "IPOP-CMA-ES (long search)",
+    "itae_setpoint": "ITAE-rule PID", "empirical_fuzzy": "empirical fuzzy PID", "ppo_heater": "PPO heater",
+    "ppo_gains_residual": "PPO gains (residual)", "ppo_gains_wide": "PPO gains (wide)", "sac_heater": "SAC heater",
+    "sac_gains_residual": "SAC gains (residual)", "sac_gains_wide": "SAC gains (wide)",
+    "best_known[cmaes_ipop]": "IPOP-CMA-ES (long search)",
     "best_known[de]": "DE (long search)", "smith_predictor": "Smith predictor (PI)", "mpc": "MPC",
 }
 _COST_LABEL = "cost J = ITAE + 1e-3 ISU"
@@ -33,7 +35,11 @@ _HEATER_LABEL = "heater command u (heater units, 0-200)"
 
 
 def display_name(controller: str) -> str:
-    """``controller``'s name in the figures (the label itself for unknown ones)."""
+    """``controller``'s name in the figures (the label itself for unknown ones); an RL label
+    ``agent@B`` reads "agent, B episodes"."""
+    agent, _, budget = controller.partition("@")
+    if budget:
+        return f"{DISPLAY_NAMES.get(agent, agent)}, {budget} episodes"
     return DISPLAY_NAMES.get(controller, controller)
 
 
@@ -220,4 +226,64 @@ def critical_difference(ranks, significance, path: Path, title: str) -> None:
     fig, ax = _figure(figsize=(7.5, 2.8))
     scikit_posthocs.critical_difference_diagram(ranks, significance, ax=ax)
     ax.set_title(title)
+    _save(fig, path)
+
+
+def _band(ax, x, runs: np.ndarray, color, label: str, **style) -> None:
+    q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
+    ax.plot(x, med, color=color, label=label, **style)
+    ax.fill_between(x, q1, q3, color=color, alpha=0.15)
+
+
+def episodes_axis(optimisers: dict[str, list[np.ndarray]], agents: dict[str, tuple[np.ndarray, np.ndarray]], path: Path,
+                  floor: float, rule: tuple[str, float] | None = None) -> None:
+    """Optimisers and RL agents on one axis of episodes: median and IQR of each optimiser's
+    best-so-far cost against evaluations (one list entry per track: the paper's budget, then the
+    long one) and of each agent's deterministic nominal cost against training episodes."""
+    fig, ax = _figure(figsize=(8.5, 5))
+    for i, (label, tracks) in enumerate(optimisers.items()):
+        for j, runs in enumerate(tracks):
+            start = 1 if j == 0 else tracks[j - 1].shape[1] + 1
+            evals = np.arange(1, runs.shape[1] + 1)
+            keep = evals >= start
+            budget = f", {runs.shape[1]:,}-evaluation runs" if j else ""
+            _band(ax, evals[keep], runs[:, keep], f"C{i}", f"{display_name(label)}{budget} (n={runs.shape[0]})",
+                  lw=1.6, ls="-" if j == 0 else "--")
+    for i, (label, (episodes, costs)) in enumerate(agents.items(), start=len(optimisers)):
+        shown = episodes > 0  # the untrained policy has no place on a log axis
+        _band(ax, episodes[shown], costs[:, shown], f"C{i % 10}", f"{display_name(label)} (n={costs.shape[0]})",
+              lw=1.4, marker="o", ms=3)
+    ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
+    if rule is not None:
+        ax.axhline(rule[1], color="0.5", ls="-.", label=f"{display_name(rule[0])} (no episodes)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("episodes: objective evaluations (optimisers), training episodes (RL agents)")
+    ax.set_ylabel(f"nominal {_COST_LABEL}", fontsize=8)
+    ax.set_title("Optimisers and RL agents on one axis of episodes (median and IQR over seeds)", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    _save(fig, path)
+
+
+def learning_curves(curves: dict[str, dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]], path: Path,
+                    floor: float) -> None:
+    """Per agent: each seed's deterministic nominal cost (lines) and training-episode median cost
+    (dots) against training episodes. ``curves[agent][seed] = (episodes, cost, train_episodes, train_cost)``."""
+    names = list(curves)
+    cols = 3
+    rows = -(-len(names) // cols)
+    fig, axes = _figure(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False)
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        for k, (seed, (episodes, cost, train_episodes, train_cost)) in enumerate(sorted(curves[name].items())):
+            ax.plot(train_episodes, train_cost, ".", color=f"C{k}", ms=2, alpha=0.4)
+            ax.plot(episodes, cost, "-o", color=f"C{k}", ms=3, lw=1, label=f"seed {seed}")
+        ax.axhline(floor, color="k", ls=":")
+        ax.set_yscale("log")
+        ax.set_title(display_name(name), fontsize=9)
+        ax.set_xlabel("training episodes", fontsize=8)
+        ax.set_ylabel("nominal cost J", fontsize=8)
+        ax.legend(fontsize=6)
+    for ax in axes.ravel()[len(names):]:
+        ax.set_visible(False)
+    fig.suptitle("RL learning curves: deterministic policy (lines), training episodes' median (dots)", fontsize=10)
     _save(fig, path)

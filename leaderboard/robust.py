@@ -48,8 +48,14 @@ def cvar(costs, fraction: float = CVAR_FRACTION) -> float:
 
 def scores(cost: Callable[[Scenario], float]) -> dict:
     """The robust-track scores of a controller whose cost on a scenario is ``cost(scenario)``."""
-    train = np.array([cost(s) for s in training_set()])
-    test = np.array([cost(s) for s in test_set()])
+    return batch_scores(lambda scenarios: [cost(s) for s in scenarios])
+
+
+def batch_scores(costs: Callable[[tuple[Scenario, ...]], list[float]]) -> dict:
+    """:func:`scores` of a controller whose costs on many scenarios come from one call (an RL
+    agent's episodes in lockstep, ``thermal_env.evaluate_policy_many``)."""
+    train = np.asarray(costs(training_set()), dtype=float)
+    test = np.asarray(costs(test_set()), dtype=float)
     return {"train_mean": float(train.mean()), "test_mean": float(test.mean()), "test_cvar20": cvar(test),
             "test_worst": float(test.max()), "generalisation_gap": float(test.mean() - train.mean()),
             "test_costs": test.tolist()}

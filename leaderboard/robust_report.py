@@ -91,7 +91,8 @@ def robust_section(every_run: pd.DataFrame, table: pd.DataFrame, paired: pd.Data
         "tau x U(0.7, 1.3), a load loss of U(0, 30) % of the steady demand at U(300, 600) s (`docs/benchmark.md`). "
         "Test mean, CVaR at 20 % (mean of the worst 40 scenarios), worst scenario, training mean and the generalisation "
         "gap, median [IQR] over seeds; nominal-tuned optimisers are the main experiment's runs; the model-based "
-        "references know only the nominal model. PPO agents are not scored here."), "", markdown_table(headers, rows), ""]
+        "references know only the nominal model; the RL agents, trained on the nominal plant, are scored at their "
+        "largest budget."), "", markdown_table(headers, rows), ""]
     return md + _comparison_lines(paired) + _friedman_line(every_run)
 
 

@@ -1,7 +1,7 @@
 """Runs of the leaderboard: what one run is, and how runs are executed, stored and resumed.
 
 A run is a :class:`RunSpec`: an optimiser tuning the gain set with one seed, a gain-set
-baseline, or a PPO agent. :func:`execute_run` performs it and evaluates the resulting
+baseline, a model-based reference, or an RL agent. :func:`execute_run` performs it and evaluates the resulting
 controller in every mode. :func:`run_all` skips what the :class:`~leaderboard.store.RunStore`
 holds and saves each finished run at once, so an interrupted leaderboard loses nothing.
 
@@ -17,8 +17,10 @@ Faults:
 * a Dask worker whose code or libraries differ from this machine's: its records are failed runs;
 * Ctrl-C: worker processes are stopped at once and :class:`Interrupted` says what is saved.
 
-PPO runs always execute in this process, after the others: their agents are cached on this
-machine's disk (``ppo_dir``), and an agent that must be trained says so and shows its progress.
+An RL run whose agent is saved (``rl_dir``) is an evaluation like the others; one whose agent
+must be trained executes in this process, after the others, says so and shows its progress
+(``thermal-bench train-rl --jobs 2`` trains them all beforehand, two at a time). With Dask,
+RL runs always execute here: the workers may not hold the agent files.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import numpy as np
 import thermal_env
 from thermal_env import MODES, evaluate, evaluate_batch
 
-from .robust import gain_set_scores, scores, training_set
+from .robust import batch_scores, gain_set_scores, scores, training_set
 from .store import RunStore, provenance, run_key
 
 __all__ = ["RunSpec", "execute_run", "run_all", "Outcome", "RunnerError", "Interrupted", "OBJECTIVES",
@@ -57,7 +59,7 @@ OBJECTIVES = {**{mode: (mode,) for mode in MODES}, "robust": training_set()}
 #: (optimisers tuned on the training scenarios).
 TRACKS = ("main", "robust", "beta", "long", "best_known")
 
-#: The modes of the step-response figures: a PPO record holds its agent's response in each
+#: The modes of the step-response figures: an RL or reference record holds its agent's response in each
 #: (an agent, unlike a gain set, cannot be re-simulated from the record).
 RESPONSE_MODES = ("nominal", "disturbance", "composite")
 
@@ -69,11 +71,11 @@ MAX_POOL_RESTARTS = 3
 class RunSpec:
     """One run of the leaderboard."""
 
-    kind: str  # "optimizer", "baseline", "reference" (model-based) or "ppo"
-    name: str  # optimiser name, baseline or reference name, or PPO action type
+    kind: str  # "optimizer", "baseline", "reference" (model-based) or "rl"
+    name: str  # optimiser name, baseline or reference name, or RL agent (baselines.rl.AGENTS)
     label: str  # the controller's name in the tables
     seed: int = 0
-    budget: int = 0  # evaluations (optimisers) or training steps (PPO)
+    budget: int = 0  # evaluations (optimisers) or training episodes (RL)
     objective: str = "nominal"
     options: tuple = field(default_factory=tuple)  # (key, value) pairs for the optimiser
     track: str = "main"  # one of TRACKS
@@ -128,7 +130,7 @@ def _gain_set_analysis(gains: np.ndarray, robust_scores: bool) -> dict:
     return analysis
 
 
-def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = None, progress: bool = False,
+def execute_run(spec: RunSpec, key: str | None = None, rl_dir: str | None = None, progress: bool = False,
                 workers: int | None = None) -> dict:
     """Perform one run; never raises: a failure is returned as a record with its error.
 
@@ -140,7 +142,7 @@ def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = Non
     record = {"key": key or spec.key(), "spec": asdict(spec), "versions": {}, "code": ""}
     try:
         record.update(provenance(spec))
-        record.update(_perform(spec, ppo_dir, progress, workers))
+        record.update(_perform(spec, rl_dir, progress, workers))
         record["status"] = "ok"
         record["error"] = ""
     except Exception as err:  # recorded, and the leaderboard goes on
@@ -151,7 +153,7 @@ def execute_run(spec: RunSpec, key: str | None = None, ppo_dir: str | None = Non
     return record
 
 
-def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | None) -> dict:
+def _perform(spec: RunSpec, rl_dir: str | None, progress: bool, workers: int | None) -> dict:
     if spec.kind == "optimizer":
         import optimizers
 
@@ -171,20 +173,8 @@ def _perform(spec: RunSpec, ppo_dir: str | None, progress: bool, workers: int | 
                 **_gain_set_analysis(gains, spec.robust_scores)}
     if spec.kind == "reference":
         return _reference_record(spec.name, spec.robust_scores)
-    if spec.kind == "ppo":
-        from baselines import ppo
-        from optimizers.isolation import GLOBAL_RANDOM_LOCK
-
-        config = ppo_config(spec)
-        # stable-baselines3 seeds numpy's and torch's global generators: never beside a thread
-        # that holds a private global state (optimizers.isolation).
-        with GLOBAL_RANDOM_LOCK:
-            agent = ppo.load_or_train(config, Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR, progress=progress)
-            episodes = _policy_episodes(lambda mode: ppo.agent_trajectory(agent, mode),
-                                        lambda mode: ppo.evaluate_agent(agent, mode))
-        gains = np.array(config.base_gains) if spec.name == "gains" else np.full(8, np.nan)
-        return {"gains": gains.tolist(), **episodes,
-                "info": {"env_steps_per_s_training": agent.info["env_steps_per_s"], "model": agent.directory.name}}
+    if spec.kind == "rl":
+        return _rl_record(spec, rl_dir, progress)
     raise ValueError(f"unknown run kind {spec.kind!r}")
 
 
@@ -213,13 +203,33 @@ def _reference_record(name: str, robust_scores: bool) -> dict:
     return record
 
 
-def ppo_config(spec: RunSpec):
-    """The :class:`baselines.ppo.PPOConfig` of a PPO run."""
-    import dataclasses
+def rl_recipe(spec: RunSpec):
+    """The :class:`baselines.rl.AgentRecipe` of an RL run (``options`` may ask for the tiny one)."""
+    from baselines import rl
 
-    from baselines import ppo
+    return rl.tiny(spec.name, spec.seed) if dict(spec.options).get("tiny") else rl.recipe(spec.name, spec.seed)
 
-    return dataclasses.replace(ppo.default_config(spec.name), total_timesteps=spec.budget, seed=spec.seed)
+
+def _rl_record(spec: RunSpec, rl_dir: str | None, progress: bool) -> dict:
+    """An RL agent's snapshot at ``spec.budget`` episodes in every mode (trained first if it is not
+    saved), its responses, its training curve and, with ``robust_scores``, its robust-track scores."""
+    from baselines import rl
+    from optimizers.isolation import GLOBAL_RANDOM_LOCK
+
+    recipe = rl_recipe(spec)
+    # stable-baselines3 seeds numpy's and torch's global generators: never beside a thread
+    # that holds a private global state (optimizers.isolation).
+    with GLOBAL_RANDOM_LOCK:
+        agent = rl.load_or_train(recipe, spec.budget, Path(rl_dir) if rl_dir else rl.DEFAULT_DIR, progress=progress)
+        record = {"gains": [float("nan")] * 8,
+                  **_policy_episodes(lambda mode: rl.agent_trajectory(agent, mode), lambda mode: rl.evaluate_agent(agent, mode))}
+        if spec.robust_scores:
+            record["robust"] = batch_scores(lambda scenarios: [m["cost"] for m in rl.evaluate_agent_many(agent, scenarios)])
+    info = agent.info
+    record["info"] = {"train_seconds": info["train_seconds"], "env_steps_per_s": info["env_steps_per_s"],
+                      "curve": [c for c in info["curve"] if c[0] <= spec.budget],
+                      "train_costs": [c for c in info["train_costs"] if c[0] <= spec.budget]}
+    return record
 
 
 def _json_ready(value):
@@ -233,7 +243,7 @@ def _json_ready(value):
 
 
 def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_scheduler: str | None = None,
-            ppo_dir: str | None = None, progress: bool = True) -> Outcome:
+            rl_dir: str | None = None, progress: bool = True) -> Outcome:
     """Execute every spec that ``store`` does not hold as finished; save each run as it ends.
 
     Parameters
@@ -244,8 +254,8 @@ def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_sc
         Local processes (1 runs in this process).
     dask_scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:port``); replaces ``jobs``.
-    ppo_dir : str, optional
-        The PPO agent cache (default ``baselines.ppo.DEFAULT_DIR``).
+    rl_dir : str, optional
+        The RL agents' directory (default ``baselines.rl.DEFAULT_DIR``).
     progress : bool
         Show a progress bar.
 
@@ -277,19 +287,22 @@ def run_all(specs: Iterable[RunSpec], store: RunStore, *, jobs: int = 1, dask_sc
         records[record["key"]] = record
         bar.update(1)
 
-    remote = [item for item in todo if item[0].kind != "ppo"]
-    here = [item for item in todo if item[0].kind == "ppo"]
+    # An RL run whose agent must be trained runs here, with its progress shown; one whose agent
+    # is saved is an evaluation like any other and goes to the local processes (a Dask worker
+    # may not hold the agent files: those stay here too).
+    here = [item for item in todo if item[0].kind == "rl" and (dask_scheduler or not _rl_saved(item[0], rl_dir))]
+    remote = [item for item in todo if item not in here]
     try:
         if dask_scheduler:
             _run_on_dask(remote, dask_scheduler, finished)
         elif jobs > 1 and len(remote) > 1:
-            _run_in_processes(remote, jobs, finished)
+            _run_in_processes(remote, jobs, finished, rl_dir)
         else:
             for spec, key in remote:
-                finished(execute_run(spec, key))
+                finished(execute_run(spec, key, rl_dir))
         for spec, key in here:
-            _announce_training(spec, ppo_dir, bar)
-            finished(execute_run(spec, key, ppo_dir, progress=progress))
+            _announce_training(spec, rl_dir, bar)
+            finished(execute_run(spec, key, rl_dir, progress=progress))
     except KeyboardInterrupt:
         raise Interrupted(_saved(records), len(specs), store.directory) from None
     except RunnerError as err:
@@ -304,17 +317,28 @@ def _saved(records: dict[str, dict]) -> int:
     return sum(r["status"] == "ok" for r in records.values())
 
 
-def _announce_training(spec: RunSpec, ppo_dir: str | None, bar) -> None:
+def _rl_saved(spec: RunSpec, rl_dir: str | None) -> bool:
     import importlib.util
 
-    from baselines import ppo
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return False  # no 'rl' extra: the run fails here, and its record says why
+    from baselines import rl
+
+    return rl.is_cached(rl_recipe(spec), Path(rl_dir) if rl_dir else rl.DEFAULT_DIR)
+
+
+def _announce_training(spec: RunSpec, rl_dir: str | None, bar) -> None:
+    import importlib.util
+
+    from baselines import rl
 
     if importlib.util.find_spec("stable_baselines3") is None:
         return  # no 'rl' extra: the run fails, and its record says why
-    config = ppo_config(spec)
-    root = Path(ppo_dir) if ppo_dir else ppo.DEFAULT_DIR
-    if not ppo.is_cached(config, root):
-        bar.write(f"training the PPO agent {spec.label} ({config.total_timesteps:,} steps; not cached in {root})",
+    recipe = rl_recipe(spec)
+    root = Path(rl_dir) if rl_dir else rl.DEFAULT_DIR
+    if not rl.is_cached(recipe, root):
+        bar.write(f"training the RL agent {recipe.name} seed {recipe.seed} ({recipe.budget_episodes:,} episodes; "
+                  f"not saved in {root}; 'thermal-bench train-rl --jobs 2' trains them all, two at a time)",
                   file=sys.stderr)
 
 
@@ -336,13 +360,14 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_in_processes(todo: list, jobs: int, finished: Callable[[dict], None]) -> None:
+def _run_in_processes(todo: list, jobs: int, finished: Callable[[dict], None], rl_dir: str | None = None) -> None:
     """Run ``todo`` on ``jobs`` spawned processes; replace a broken pool and rerun what it lost."""
     pending = dict((key, spec) for spec, key in todo)
     for _ in range(MAX_POOL_RESTARTS + 1):
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init)
         # one core per run: the processes are the parallelism
-        futures = {pool.submit(execute_run, spec, key, workers=remote_workers()): key for key, spec in pending.items()}
+        futures = {pool.submit(execute_run, spec, key, rl_dir, workers=remote_workers()): key
+                   for key, spec in pending.items()}
         try:
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)

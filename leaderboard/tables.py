@@ -58,7 +58,7 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
             metrics = (rec.get("metrics") or {}).get(mode, {})
             rows.append({**base, "mode": mode, **{m: metrics.get(m, math.nan) for m in METRIC_NAMES}, **tail})
     table = pd.DataFrame(rows)
-    order = {"optimizer": 0, "baseline": 1, "reference": 2, "ppo": 3}
+    order = {"optimizer": 0, "baseline": 1, "reference": 2, "rl": 3}
     table["_kind"] = table["kind"].map(order)
     table["_track"] = table["track"].map({t: i for i, t in enumerate(TRACKS)})
     table["_mode"] = table["mode"].map({m: i for i, m in enumerate(MODES)})
@@ -112,19 +112,23 @@ COMPARISON_COLUMNS = ("n_pairs", "p_vs_ref", "p_vs_ref_holm", "diff_vs_ref_media
                       "posterior_better", "verdict")
 
 
-def comparisons(runs: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
-    """Every optimiser of the main experiment against ``reference`` in every mode, paired by seed.
+def comparisons(runs: pd.DataFrame, reference: str = "lmpso", kind: str = "optimizer") -> pd.DataFrame:
+    """Every controller of ``kind`` in the main experiment against ``reference`` in every mode, paired by seed.
 
     One row per (mode, controller); ``p_vs_ref_holm`` is Holm-corrected over all the rows: the
-    declared family is every optimiser against the reference in every mode.
+    declared family is every optimiser (or, with ``kind="rl"``, every RL agent and budget, on the
+    seeds it shares with the reference) against the reference in every mode.
     """
     data = main_experiment(runs)
-    ok = data[(data["status"] == "ok") & (data["kind"] == "optimizer")]
+    ok = data[data["status"] == "ok"]
     rows = []
     for mode in MODES:
-        costs = {c: g.set_index("seed")["cost"] for c, g in ok[ok["mode"] == mode].groupby("controller")}
-        if reference not in costs:
+        in_mode = ok[ok["mode"] == mode]
+        costs = {c: g.set_index("seed")["cost"] for c, g in in_mode[in_mode["kind"] == kind].groupby("controller")}
+        ref = in_mode[in_mode["controller"] == reference]
+        if ref.empty:
             continue
+        costs[reference] = ref.set_index("seed")["cost"]
         for controller, series in costs.items():
             if controller == reference:
                 continue

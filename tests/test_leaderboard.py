@@ -31,7 +31,7 @@ def written_files(out):
 def test_tiny_leaderboard_writes_every_output(tmp_path):
     out = tmp_path / "lb"
     # PPO rows: tests/test_ppo.py (its agents' episodes run at Python speed)
-    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--no-ppo", "--jobs", "1"]) == 0
+    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--no-rl", "--jobs", "1"]) == 0
     for name in ("runs.csv", "leaderboard.csv", "leaderboard.md", "convergence_median.csv", "convergence.png",
                  "final_costs.png", "step_nominal.png", "disturbance.png", "composite.png", "beta_sensitivity.png",
                  "best_known.csv", "runtime_ecdf.png", "robust.csv", "robust_test_costs.png", "robust_worst_case.png",
@@ -94,7 +94,7 @@ def test_tiny_leaderboard_writes_every_output(tmp_path):
 
 
 def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(tmp_path, monkeypatch, capsys):
-    args = [*TINY, *MAIN_ONLY, "--no-ppo", "--no-baselines", "--jobs", "1"]
+    args = [*TINY, *MAIN_ONLY, "--no-rl", "--no-baselines", "--jobs", "1"]
     reference = tmp_path / "reference"
     assert main(["leaderboard", "--out", str(reference), *args]) == 0
 
@@ -102,12 +102,12 @@ def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(
     interrupt = [True]
     real = runner.execute_run
 
-    def interrupted(spec, key=None, ppo_dir=None, progress=False):
+    def interrupted(spec, key=None, rl_dir=None, progress=False):
         calls.append(spec.key())
         if len(calls) == 3 and interrupt[0]:
             interrupt[0] = False
             raise KeyboardInterrupt  # the user presses Ctrl-C during the third run
-        return real(spec, key, ppo_dir, progress)
+        return real(spec, key, rl_dir, progress)
 
     monkeypatch.setattr(runner, "execute_run", interrupted)
     out = tmp_path / "resumed"
@@ -135,7 +135,7 @@ def test_failed_runs_are_recorded_the_rest_goes_on_and_the_exit_code_is_1(tmp_pa
     try:
         out = tmp_path / "lb"
         assert main(["leaderboard", "--out", str(out), "--seeds", "2", "--budget", "40", "--optimizers", "pso,broken",
-                     *MAIN_ONLY, "--no-ppo", "--no-baselines", "--jobs", "1", "--quiet"]) == 1
+                     *MAIN_ONLY, "--no-rl", "--no-baselines", "--jobs", "1", "--quiet"]) == 1
     finally:
         optimizers.registry._REGISTERED.clear()
     err = capsys.readouterr().err
@@ -164,8 +164,7 @@ def test_tune_prints_gains_and_metrics(capsys):
     (["leaderboard", "--seeds", "x"], "--seeds must be"),
     (["leaderboard", "--optimizers", "pso,sa", "--quiet"], "unknown optimisers"),
     (["leaderboard", "--jobs", "0"], "--jobs must be >= 1"),
-    (["leaderboard", "--ppo-timesteps", "0"], "--ppo-timesteps must be >= 1, got 0"),
-    (["leaderboard", "--ppo-timesteps", "-1"], "--ppo-timesteps must be >= 1, got -1"),
+    (["leaderboard", "--rl-seeds", "x"], "--seeds must be"),
     (["leaderboard", "--out", "pyproject.toml/x"], "--out: cannot write to 'pyproject.toml/x' (Not a directory)"),
     (["leaderboard", "--jobs", "2", "--dask-scheduler", "tcp://127.0.0.1:8786"], "--jobs and --dask-scheduler"),
 ])
@@ -212,19 +211,20 @@ def test_tune_with_the_robust_objective(capsys):
     assert out["objective"] == "robust" and out["fun"] == pytest.approx(mean, rel=1e-12)
 
 
-@pytest.mark.parametrize("argv, out, ppo_dir", [
-    ([], "results", "results/ppo"),
-    (["--out", "elsewhere"], "elsewhere", "results/ppo"),  # the committed agents, not retrained in elsewhere/ppo
-    (["--quick"], "results/quick", "results/quick/ppo"),  # never over the committed results
-    (["--quick", "--out", "q"], "q", "q/ppo"),
-    (["--out", "elsewhere", "--ppo-dir", "agents"], "elsewhere", "agents"),
+@pytest.mark.parametrize("argv, out, rl_dir", [
+    ([], "results", "results/rl"),
+    (["--out", "elsewhere"], "elsewhere", "results/rl"),  # the committed agents, not retrained in elsewhere/rl
+    (["--quick"], "results/quick", "results/quick/rl"),  # never over the committed results
+    (["--quick", "--out", "q"], "q", "q/rl"),
+    (["--out", "t", "--rl-tiny"], "t", "t/rl"),
+    (["--out", "elsewhere", "--rl-dir", "agents"], "elsewhere", "agents"),
 ])
-def test_output_and_agent_directories(argv, out, ppo_dir):
+def test_output_and_agent_directories(argv, out, rl_dir):
     from pathlib import Path
 
     from leaderboard.cli import build_parser, output_dirs
 
-    assert output_dirs(build_parser().parse_args(["leaderboard", *argv])) == (Path(out), Path(ppo_dir))
+    assert output_dirs(build_parser().parse_args(["leaderboard", *argv])) == (Path(out), Path(rl_dir))
 
 
 def test_quick_output_is_ignored_by_git():
@@ -234,13 +234,13 @@ def test_quick_output_is_ignored_by_git():
     if shutil.which("git") is None or subprocess.run(["git", "rev-parse"], capture_output=True).returncode:
         pytest.skip("not a git checkout")
     for path in ("results/quick/leaderboard.md", "results/timing.json", "results/store/x.json",
-                 "results/ppo/gains-0123.partial-77/model.zip"):
+                 "results/rl/ppo_heater/seed-0.partial-77/policy.pth"):
         assert subprocess.run(["git", "check-ignore", "-q", path]).returncode == 0, path
 
 
 def test_a_corrupt_store_file_is_reported_and_run_again(tmp_path, capsys):
     args = ["leaderboard", "--out", str(tmp_path), "--seeds", "2", "--budget", "20", "--optimizers", "pso", *MAIN_ONLY,
-            "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]
+            "--no-rl", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]
     assert main(args) == 0
     before = (tmp_path / "runs.csv").read_bytes()
     stored = sorted((tmp_path / "store").glob("*.json"))
@@ -356,7 +356,7 @@ def test_paired_comparison_effect_sizes_and_verdicts():
 
 def test_the_family_is_holm_corrected_across_modes(tmp_path):
     assert main(["leaderboard", "--out", str(tmp_path), "--seeds", "6", "--budget", "40", "--optimizers", "pso,random,lmpso",
-                 *MAIN_ONLY, "--no-ppo", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]) == 0
+                 *MAIN_ONLY, "--no-rl", "--no-baselines", "--no-beta", "--quiet", "--jobs", "1"]) == 0
     board = pd.read_csv(tmp_path / "leaderboard.csv")
     rows = board[board["controller"] != "lmpso"]
     assert len(rows) == 2 * len(MODES)

@@ -39,7 +39,7 @@ def test_best_known_is_the_lowest_cost_of_any_gain_set_and_ties_go_to_the_search
     runs = pd.DataFrame(_rows("a", "best_known[de]", "best_known", "nominal", {"nominal": 100.0, "disturbance": 300.0})
                         + _rows("b", "pso", "main", "nominal", {"nominal": 100.0, "disturbance": 200.0})
                         + _rows("c", "simc", "main", "nominal", {"nominal": 150.0, "disturbance": 250.0}, "baseline")
-                        + _rows("d", "ppo_heater", "main", "nominal", {"nominal": 1.0, "disturbance": 1.0}, "ppo"))
+                        + _rows("d", "ppo_heater@600", "main", "nominal", {"nominal": 1.0, "disturbance": 1.0}, "rl"))
     known = targets.best_known(runs, ["nominal", "disturbance"]).set_index("objective")
     assert known.loc["nominal", "controller"] == "best_known[de]"  # the tie
     assert known.loc["disturbance", ["best_known_cost", "controller", "tuned_on"]].tolist() == [200.0, "pso", "nominal"]
@@ -75,7 +75,7 @@ def test_ipop_cmaes_restarts_with_twice_the_population_and_is_deterministic():
 
 
 def test_the_plan_puts_the_long_searches_first_and_covers_every_mode():
-    specs = plan.build_specs(seeds=[0, 1], optimizer_names=["pso", "de"], include_baselines=False, include_ppo=False,
+    specs = plan.build_specs(seeds=[0, 1], optimizer_names=["pso", "de"], include_baselines=False, include_rl=False,
                              include_beta=False, long_seeds=[0], long_budget=6000, best_known_budget=50_000,
                              objective="robust", robust_seeds=[0, 1, 2])
     assert [(s.kind, s.name) for s in specs[:2]] == [("reference", "smith_predictor"), ("reference", "mpc")]

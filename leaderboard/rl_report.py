@@ -1,0 +1,190 @@
+"""The RL agents in the leaderboard: their section, training cost, figures and curves.
+
+Each agent (``baselines.rl.AGENTS``) is a controller per budget, ``agent@B``, with one run per
+training seed (n = 5 by default). The mode tables rank them beside everything else, and pair them
+by seed with LMPSO (:func:`leaderboard.tables.comparisons` with ``kind="rl"``: a family of its own
+for Holm, so that the optimisers' corrected p-values do not depend on how many agents there are).
+This module adds the summary across modes, the robust track's paired comparison, the training
+time, the one-axis figure of episodes and the learning curves.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from thermal_env import MODES, physical_floor
+
+from . import plots, stats
+from .tables import fmt, main_experiment, markdown_table, p_text, values_cell
+
+__all__ = ["rl_section", "rl_robust_comparisons", "rl_curves", "rl_figures", "training_summary"]
+
+
+def _rl(every_run: pd.DataFrame) -> pd.DataFrame:
+    runs = main_experiment(every_run)
+    return runs[(runs["kind"] == "rl") & (runs["status"] == "ok")]
+
+
+def _agent_and_budget(label: str) -> tuple[str, int]:
+    agent, _, budget = label.partition("@")
+    return agent, int(budget)
+
+
+def training_summary(records: list[dict]) -> pd.DataFrame:
+    """One row per trained agent and seed: its training time and env steps/s (each training is
+    counted once, although its snapshots are several runs)."""
+    rows = {}
+    for rec in records:
+        spec = rec["spec"]
+        if spec["kind"] != "rl" or rec["status"] != "ok":
+            continue
+        rows[(spec["name"], spec["seed"])] = {"agent": spec["name"], "seed": spec["seed"],
+                                              "train_seconds": rec["info"]["train_seconds"],
+                                              "env_steps_per_s": rec["info"]["env_steps_per_s"],
+                                              "episodes": max(rows.get((spec["name"], spec["seed"]), {}).get(
+                                                  "episodes", 0), spec["budget"])}
+    return pd.DataFrame(list(rows.values()))
+
+
+def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
+    """Each RL agent scored on the robust track against the robust-tuned ``reference``, on the test
+    mean, paired by seed (the seeds they share), Holm over the agents."""
+    scored = every_run[(every_run["mode"] == "nominal") & (every_run["status"] == "ok")].dropna(
+        subset=["robust_test_mean"])
+    ref = scored[(scored["track"] == "robust") & (scored["controller"] == reference)].set_index("seed")["robust_test_mean"]
+    agents = scored[scored["kind"] == "rl"]
+    rows = []
+    for controller, group in agents.groupby("controller"):
+        c = stats.paired_comparison(group.set_index("seed")["robust_test_mean"], ref)
+        rows.append({"controller": controller, "n_pairs": c.n, "p": c.p_value, "diff": c.median_diff,
+                     "low": c.median_diff_ci[0], "high": c.median_diff_ci[1], "verdict": c.verdict,
+                     "posterior": max(c.posterior) if np.isfinite(c.posterior[0]) else np.nan})
+    table = pd.DataFrame(rows)
+    if len(table):
+        adjusted = stats.holm(table["p"].dropna().to_dict())
+        table["p_holm"] = [adjusted.get(i, np.nan) for i in table.index]
+    return table
+
+
+def rl_section(every_run: pd.DataFrame, records: list[dict], paired: pd.DataFrame, reference: str = "lmpso") -> list[str]:
+    """The RL agents' section: per agent and budget, the cost in every mode, the paired comparison
+    with ``reference`` on the nominal plant, the robust test mean and the training cost."""
+    rl = _rl(every_run)
+    if rl.empty:
+        return []
+    ref = main_experiment(every_run)
+    ref = ref[(ref["controller"] == reference) & (ref["status"] == "ok")]
+    nominal_pairs = paired[(paired["mode"] == "nominal")].set_index("controller") if len(paired) else pd.DataFrame()
+    headers = ["agent", "episodes", "n", *[f"{m} cost" for m in MODES], "ITAE / floor",
+               f"nominal diff. vs {reference.upper()} [95 % CI]", "p (Wilcoxon, Holm)", "verdict", "robust test mean"]
+    rows = []
+    labels = sorted(rl["controller"].unique(), key=lambda c: (_agent_and_budget(c)[0], _agent_and_budget(c)[1]))
+    floor = physical_floor("nominal")["itae"]
+    for label in labels:
+        group = rl[rl["controller"] == label]
+        agent, budget = _agent_and_budget(label)
+        cells = [plots.display_name(agent), f"{budget:,}", str(group["seed"].nunique())]
+        cells += [values_cell(group[group["mode"] == m]["cost"].to_numpy()) for m in MODES]
+        cells.append(f"{np.median(group[group['mode'] == 'nominal']['itae']) / floor:.2f}")
+        if label in nominal_pairs.index and np.isfinite(nominal_pairs.loc[label, "diff_vs_ref_median"]):
+            r = nominal_pairs.loc[label]
+            cells += [f"{fmt(r['diff_vs_ref_median'])} [{fmt(r['diff_vs_ref_low'])}, {fmt(r['diff_vs_ref_high'])}]",
+                      p_text(r["p_vs_ref_holm"]), r["verdict"]]
+        else:
+            cells += ["n/a", "n/a", "n/a"]
+        robust = group[group["mode"] == "nominal"]["robust_test_mean"].dropna().to_numpy()
+        cells.append(values_cell(robust) if robust.size else "-")
+        rows.append(cells)
+    md = ["## RL agents", "", _protocol_text(ref), "", markdown_table(headers, rows), ""]
+    md += _training_lines(records) + _robust_lines(every_run, reference)
+    return md
+
+
+def _protocol_text(ref: pd.DataFrame) -> str:
+    return ("Six agents (`baselines/rl.py`, `docs/baselines.md`): PPO and SAC (stable-baselines3) driving the heater, "
+            "or the gains of a PID as a residual on the Cohen-Coon PID (+-50 %) or across the optimisers' whole search "
+            "box, all with the Markov observation (the commands in the 30 s dead-time pipeline) and a decision per "
+            "second; hyperparameters in `hyperparams/ppo.yml` and `hyperparams/sac.yml` (RL Zoo's format), chosen by a "
+            "search on tuning seeds 100 and 101; trained on the nominal plant with seeds 0-4 on the native vector "
+            "env (50 episodes at once), and saved at 600 training episodes (the optimisers' budget of evaluations) "
+            "and, for PPO, at 3 000. Each agent is evaluated deterministically. Cells are median [IQR] over the "
+            f"training seeds; the comparison with LMPSO pairs seed k with LMPSO's seed k ({ref['seed'].nunique()} "
+            "seeds of LMPSO in all; with 5 pairs the smallest two-sided Wilcoxon p is 0.0625, so no single agent can "
+            "reach p < 0.05 here: the effect sizes and the Bayesian verdicts carry the comparison). Holm over every "
+            "agent, budget and mode.")
+
+
+def _training_lines(records: list[dict]) -> list[str]:
+    summary = training_summary(records)
+    if summary.empty:
+        return []
+    per_agent = summary.groupby("agent").agg(seconds=("train_seconds", "median"), rate=("env_steps_per_s", "median"),
+                                             episodes=("episodes", "max"), n=("seed", "count"))
+    parts = [f"{plots.display_name(a)} {int(r['episodes']):,} episodes in {r['seconds']:.0f} s ({r['rate']:,.0f} env "
+             f"steps/s)" for a, r in per_agent.iterrows()]
+    total = summary["train_seconds"].sum()
+    return [f"Training, measured (median per seed, one core each): {'; '.join(parts)}. All {len(summary)} trainings: "
+            f"{total / 60:.1f} core-minutes, {total / 120:.1f} minutes on this machine's two cores "
+            "(`thermal-bench train-rl --jobs 2`).", ""]
+
+
+def _robust_lines(every_run: pd.DataFrame, reference: str) -> list[str]:
+    table = rl_robust_comparisons(every_run, reference)
+    if table.empty or "p_holm" not in table:
+        return []
+    headers = ["agent", "pairs", f"test-mean diff. vs robust-tuned {reference.upper()} [95 % CI]", "p (Holm)", "verdict"]
+    rows = [[plots.display_name(r["controller"]), str(r["n_pairs"]), f"{fmt(r['diff'])} [{fmt(r['low'])}, {fmt(r['high'])}]",
+             p_text(r["p_holm"]), r["verdict"]] for _, r in table.iterrows()]
+    return ["On the robust track's 200 held-out plants (agents trained on the nominal plant only; their observation "
+            "keeps its 30 s window whatever the plant's dead time), paired by seed with the robust-tuned "
+            f"{reference.upper()}:", "", markdown_table(headers, rows), ""]
+
+
+def rl_curves(records: list[dict]) -> pd.DataFrame:
+    """Every agent's learning curve: the deterministic nominal cost at each recorded training episode."""
+    rows = {}
+    for rec in records:
+        spec = rec["spec"]
+        if spec["kind"] == "rl" and rec["status"] == "ok":
+            for episodes, cost in rec["info"]["curve"]:
+                rows[(spec["name"], spec["seed"], int(episodes))] = cost
+    return pd.DataFrame([{"agent": a, "seed": s, "episodes": e, "nominal_cost": c}
+                         for (a, s, e), c in sorted(rows.items())])
+
+
+def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]], every_run: pd.DataFrame,
+               out: Path) -> dict[str, Path]:
+    """The one-axis figure and the learning curves, and ``rl_curves.csv``; ``histories`` by track."""
+    curves = rl_curves(records)
+    if curves.empty:
+        return {}
+    curves.to_csv(out / "rl_curves.csv", index=False)
+    floor = physical_floor("nominal")["itae"]
+    agents = {}
+    for agent, group in curves.groupby("agent", sort=False):
+        table = group.pivot_table(index="seed", columns="episodes", values="nominal_cost").dropna(axis=1)
+        agents[agent] = (table.columns.to_numpy(dtype=float), table.to_numpy())
+    shown = [name for name in ("pso", "ipso", "lmpso", "cmaes") if name in histories.get("main", {})]
+    optimisers = {name: [h[name] for h in (histories.get("main", {}), histories.get("long", {})) if name in h]
+                  for name in shown}
+    baselines = main_experiment(every_run)
+    baselines = baselines[(baselines["kind"] == "baseline") & (baselines["mode"] == "nominal")]
+    rule = None
+    if len(baselines):
+        best = baselines.sort_values("cost").iloc[0]
+        rule = (best["controller"], float(best["cost"]))
+    files = {"rl_episodes_axis": out / "rl_episodes_axis.png", "rl_learning_curves": out / "rl_learning_curves.png"}
+    plots.episodes_axis(optimisers, agents, files["rl_episodes_axis"], floor, rule)
+    per_agent = {}
+    for rec in records:
+        spec = rec["spec"]
+        if spec["kind"] == "rl" and rec["status"] == "ok":
+            curve, train = np.array(rec["info"]["curve"]), np.array(rec["info"]["train_costs"] or [[0, np.nan]])
+            seeds = per_agent.setdefault(spec["name"], {})
+            if spec["seed"] not in seeds or len(curve) > len(seeds[spec["seed"]][0]):
+                seeds[spec["seed"]] = (curve[:, 0], curve[:, 1], train[:, 0], train[:, 1])
+    plots.learning_curves(per_agent, files["rl_learning_curves"], floor)
+    return files
