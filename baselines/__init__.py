@@ -1,7 +1,7 @@
-"""Controllers that no optimiser found: classical tuning rules, the empirical fuzzy PID, PPO.
+"""Controllers that no optimiser found: classical tuning rules, the empirical fuzzy PID, model-based references, RL.
 
 ``baselines.available()`` lists the gain-set baselines; ``baselines.get(name)`` returns the
-GainSet. The PPO agents live in :mod:`baselines.ppo` (extra ``rl``).
+GainSet. The RL agents live in :mod:`baselines.rl` (extra ``rl``), their envs in :mod:`baselines.zoo`.
 """
 
 from __future__ import annotations

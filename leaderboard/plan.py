@@ -76,7 +76,7 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     if include_baselines:
         specs += [RunSpec("baseline", name, name, robust_scores=scored) for name in baseline_names()]
     if include_rl:
-        specs += rl_specs(rl_seeds, rl_tiny, scored)
+        specs += rl_specs(rl_seeds, rl_tiny, scored and not rl_tiny)  # tiny agents: a smoke run, 216 episodes each spared
     return specs
 
 

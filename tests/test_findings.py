@@ -11,7 +11,6 @@ ROOT = Path(__file__).parents[1]
 CONSTANTS = {
     "0.65", "2.0", "1.5", "1.0", "1", "20", "30", "32", "95", "600",  # settings, seeds, budget, family, CI level
     "42.5", "46.7", "1.33", "0.0111",  # the paper's claims; DEFAULT_GAINS' base PI
-    "303 551", "766 500",  # the previous version's PPO agents (docs/baselines.md), quoted as history
 }
 
 

@@ -76,7 +76,7 @@ def test_the_recipe_key_holds_the_code_and_a_changed_recipe_is_not_cached(traine
     recipe, root, _ = trained
     assert recipe.as_dict()["code"] == code_digest("thermal_env", "baselines.rl", "baselines.zoo", "baselines.sb3_vec_env")
     changed = rl.tiny("ppo_heater")
-    changed.hyperparams["learning_rate"] = 1e-3
+    changed.hyperparams["learning_rate"] = 5e-4  # the YAML has 1e-3
     assert not rl.is_cached(changed, root)
 
 
