@@ -101,7 +101,13 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
     if todo:
         print(f"training {len(todo)} agents ({len(recipes) - len(todo)} saved already), {args.jobs} at a time",
               file=sys.stderr)
-        rl.train_many(todo, root, jobs=args.jobs)
+        try:
+            rl.train_many(todo, root, jobs=args.jobs)
+        except KeyboardInterrupt:
+            saved = sum(rl.is_cached(r, root) for r in recipes)
+            print(f"interrupted: {saved} of {len(recipes)} agents saved in {root} (an agent in training is dropped); "
+                  "rerun the same command to train the rest", file=sys.stderr)
+            return 130
     report = {}
     for r in recipes:
         info = json.loads((rl.agent_dir(r, root) / "training.json").read_text())
@@ -125,17 +131,17 @@ def _rl_agents() -> list[str]:
     return list(AGENTS)
 
 
-def _seed_list(text: str) -> list[int]:
-    """``30`` (seeds 0..29) or an explicit list ``0,3,7``."""
+def _seed_list(text: str, name: str = "--seeds") -> list[int]:
+    """``30`` (seeds 0..29) or an explicit list ``0,3,7``; ``name`` is the argument's, for errors."""
     try:
         if "," in text:
             seeds = [int(part) for part in text.split(",") if part.strip()]
         else:
             seeds = list(range(int(text)))
     except ValueError:
-        raise ValueError(f"--seeds must be a count (30) or a comma-separated list (0,3,7), got {text!r}") from None
+        raise ValueError(f"{name} must be a count (30) or a comma-separated list (0,3,7), got {text!r}") from None
     if not seeds or min(seeds) < 0:
-        raise ValueError(f"--seeds must give at least one non-negative seed, got {text!r}")
+        raise ValueError(f"{name} must give at least one non-negative seed, got {text!r}")
     return seeds
 
 
@@ -241,14 +247,15 @@ def _leaderboard_plan(args: argparse.Namespace):
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     if args.dask_scheduler is not None and args.jobs is not None:
         raise ValueError("--jobs and --dask-scheduler exclude each other: the cluster decides the parallelism")
-    long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "6"))
-    robust_seeds = [] if args.robust_seeds == "0" else _seed_list(args.robust_seeds or ("2" if args.quick else "10"))
+    long_seeds = _seed_list(args.long_seeds or ("1" if args.quick else "6"), "--long-seeds")
+    robust_seeds = [] if args.robust_seeds == "0" else _seed_list(args.robust_seeds or ("2" if args.quick else "10"),
+                                                                  "--robust-seeds")
     long_budget = 10 * args.budget if args.long_budget is None else args.long_budget
     best_known_budget = (3000 if args.quick else 50_000) if args.best_known_budget is None else args.best_known_budget
     for name, value in (("--long-budget", long_budget), ("--best-known-budget", best_known_budget)):
         if value < 0:
             raise ValueError(f"{name} must be >= 0 (0 leaves those runs out), got {value}")
-    rl_seeds = _seed_list(args.rl_seeds or ("1" if args.quick else "5"))
+    rl_seeds = _seed_list(args.rl_seeds or ("1" if args.quick else "5"), "--rl-seeds")
     names = [name.strip() for name in args.optimizers.split(",") if name.strip()] if args.optimizers else None
     specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
                         include_baselines=not args.no_baselines, include_rl=not args.no_rl, rl_seeds=rl_seeds,

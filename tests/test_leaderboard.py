@@ -164,7 +164,8 @@ def test_tune_prints_gains_and_metrics(capsys):
     (["leaderboard", "--seeds", "x"], "--seeds must be"),
     (["leaderboard", "--optimizers", "pso,sa", "--quiet"], "unknown optimisers"),
     (["leaderboard", "--jobs", "0"], "--jobs must be >= 1"),
-    (["leaderboard", "--rl-seeds", "x"], "--seeds must be"),
+    (["leaderboard", "--rl-seeds", "x"], "--rl-seeds must be a count"),
+    (["leaderboard", "--long-seeds", "-1"], "--long-seeds must give at least one non-negative seed"),
     (["leaderboard", "--out", "pyproject.toml/x"], "--out: cannot write to 'pyproject.toml/x' (Not a directory)"),
     (["leaderboard", "--jobs", "2", "--dask-scheduler", "tcp://127.0.0.1:8786"], "--jobs and --dask-scheduler"),
 ])
