@@ -53,15 +53,19 @@ def _save(fig, path: Path) -> None:
     fig.savefig(path, dpi=110)
 
 
+def _band(ax, x, runs: np.ndarray, color, label: str, **style) -> None:
+    """The median of ``runs`` (seeds x points) against ``x``, with its interquartile band."""
+    q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
+    ax.plot(x, med, color=color, label=label, **style)
+    ax.fill_between(x, q1, q3, color=color, alpha=0.15)
+
+
 def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> None:
     """Median best-so-far cost vs evaluations, with the interquartile band, per optimiser."""
     fig, ax = _figure(figsize=(7.5, 4.5))
     for i, (label, runs) in enumerate(sorted(histories.items())):
-        evals = np.arange(1, runs.shape[1] + 1)
-        q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
-        ax.plot(evals, med, color=f"C{i % 10}", label=f"{display_name(label)} (n={runs.shape[0]})",
-                lw=2 if label == "lmpso" else 1.2, ls="-" if i < 10 else "--")
-        ax.fill_between(evals, q1, q3, color=f"C{i % 10}", alpha=0.15)
+        _band(ax, np.arange(1, runs.shape[1] + 1), runs, f"C{i % 10}", f"{display_name(label)} (n={runs.shape[0]})",
+              lw=2 if label == "lmpso" else 1.2, ls="-" if i < 10 else "--")
     ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
     ax.set_yscale("log")
     ax.set_xlabel("objective evaluations")
@@ -227,12 +231,6 @@ def critical_difference(ranks, significance, path: Path, title: str) -> None:
     scikit_posthocs.critical_difference_diagram(ranks, significance, ax=ax)
     ax.set_title(title)
     _save(fig, path)
-
-
-def _band(ax, x, runs: np.ndarray, color, label: str, **style) -> None:
-    q1, med, q3 = np.quantile(runs, [0.25, 0.5, 0.75], axis=0)
-    ax.plot(x, med, color=color, label=label, **style)
-    ax.fill_between(x, q1, q3, color=color, alpha=0.15)
 
 
 def episodes_axis(optimisers: dict[str, list[np.ndarray]], agents: dict[str, tuple[np.ndarray, np.ndarray]], path: Path,

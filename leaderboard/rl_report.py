@@ -17,7 +17,7 @@ import pandas as pd
 
 from thermal_env import MODES, physical_floor
 
-from . import plots, stats
+from . import plots, robust_report
 from .tables import fmt, main_experiment, markdown_table, p_text, values_cell
 
 __all__ = ["rl_section", "rl_robust_comparisons", "rl_curves", "rl_figures", "training_summary"]
@@ -33,40 +33,34 @@ def _agent_and_budget(label: str) -> tuple[str, int]:
     return agent, int(budget)
 
 
-def training_summary(records: list[dict]) -> pd.DataFrame:
-    """One row per trained agent and seed: its training time and env steps/s (each training is
-    counted once, although its snapshots are several runs)."""
-    rows = {}
+def _trainings(records: list[dict]) -> dict[tuple[str, int], dict]:
+    """The successful RL record of each (agent, seed) with the largest budget: its training's
+    whole curve (the snapshots of one training are several runs)."""
+    out: dict[tuple[str, int], dict] = {}
     for rec in records:
         spec = rec["spec"]
-        if spec["kind"] != "rl" or rec["status"] != "ok":
-            continue
-        rows[(spec["name"], spec["seed"])] = {"agent": spec["name"], "seed": spec["seed"],
-                                              "train_seconds": rec["info"]["train_seconds"],
-                                              "env_steps_per_s": rec["info"]["env_steps_per_s"],
-                                              "episodes": max(rows.get((spec["name"], spec["seed"]), {}).get(
-                                                  "episodes", 0), spec["budget"])}
-    return pd.DataFrame(list(rows.values()))
+        if spec["kind"] == "rl" and rec["status"] == "ok":
+            key = (spec["name"], spec["seed"])
+            if key not in out or spec["budget"] > out[key]["spec"]["budget"]:
+                out[key] = rec
+    return out
+
+
+def training_summary(records: list[dict]) -> pd.DataFrame:
+    """One row per trained agent and seed: its training time and env steps/s, counted once."""
+    return pd.DataFrame([{"agent": agent, "seed": seed, "train_seconds": rec["info"]["train_seconds"],
+                          "env_steps_per_s": rec["info"]["env_steps_per_s"], "episodes": rec["spec"]["budget"]}
+                         for (agent, seed), rec in _trainings(records).items()])
 
 
 def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
     """Each RL agent scored on the robust track against the robust-tuned ``reference``, on the test
     mean, paired by seed (the seeds they share), Holm over the agents."""
-    scored = every_run[(every_run["mode"] == "nominal") & (every_run["status"] == "ok")].dropna(
-        subset=["robust_test_mean"])
+    scored = robust_report.scored_runs(every_run)
     ref = scored[(scored["track"] == "robust") & (scored["controller"] == reference)].set_index("seed")["robust_test_mean"]
-    agents = scored[scored["kind"] == "rl"]
-    rows = []
-    for controller, group in agents.groupby("controller"):
-        c = stats.paired_comparison(group.set_index("seed")["robust_test_mean"], ref)
-        rows.append({"controller": controller, "n_pairs": c.n, "p": c.p_value, "diff": c.median_diff,
-                     "low": c.median_diff_ci[0], "high": c.median_diff_ci[1], "verdict": c.verdict,
-                     "posterior": max(c.posterior) if np.isfinite(c.posterior[0]) else np.nan})
-    table = pd.DataFrame(rows)
-    if len(table):
-        adjusted = stats.holm(table["p"].dropna().to_dict())
-        table["p_holm"] = [adjusted.get(i, np.nan) for i in table.index]
-    return table
+    rows = [{"controller": controller, **robust_report.paired_cells(group.set_index("seed")["robust_test_mean"], ref)}
+            for controller, group in scored[scored["kind"] == "rl"].groupby("controller")]
+    return robust_report.add_holm(pd.DataFrame(rows))
 
 
 def rl_section(every_run: pd.DataFrame, records: list[dict], paired: pd.DataFrame, reference: str = "lmpso") -> list[str]:
@@ -145,20 +139,21 @@ def _robust_lines(every_run: pd.DataFrame, reference: str) -> list[str]:
 
 def rl_curves(records: list[dict]) -> pd.DataFrame:
     """Every agent's learning curve: the deterministic nominal cost at each recorded training episode."""
-    rows = {}
-    for rec in records:
-        spec = rec["spec"]
-        if spec["kind"] == "rl" and rec["status"] == "ok":
-            for episodes, cost in rec["info"]["curve"]:
-                rows[(spec["name"], spec["seed"], int(episodes))] = cost
-    return pd.DataFrame([{"agent": a, "seed": s, "episodes": e, "nominal_cost": c}
-                         for (a, s, e), c in sorted(rows.items())])
+    return _curves_table(_trainings(records))
+
+
+def _curves_table(trainings: dict[tuple[str, int], dict]) -> pd.DataFrame:
+    return pd.DataFrame(sorted(({"agent": agent, "seed": seed, "episodes": int(episodes), "nominal_cost": cost}
+                                for (agent, seed), rec in trainings.items()
+                                for episodes, cost in rec["info"]["curve"]),
+                               key=lambda row: (row["agent"], row["seed"], row["episodes"])))
 
 
 def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]], every_run: pd.DataFrame,
                out: Path) -> dict[str, Path]:
     """The one-axis figure and the learning curves, and ``rl_curves.csv``; ``histories`` by track."""
-    curves = rl_curves(records)
+    trainings = _trainings(records)
+    curves = _curves_table(trainings)
     if curves.empty:
         return {}
     curves.to_csv(out / "rl_curves.csv", index=False)
@@ -178,13 +173,9 @@ def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]],
         rule = (best["controller"], float(best["cost"]))
     files = {"rl_episodes_axis": out / "rl_episodes_axis.png", "rl_learning_curves": out / "rl_learning_curves.png"}
     plots.episodes_axis(optimisers, agents, files["rl_episodes_axis"], floor, rule)
-    per_agent = {}
-    for rec in records:
-        spec = rec["spec"]
-        if spec["kind"] == "rl" and rec["status"] == "ok":
-            curve, train = np.array(rec["info"]["curve"]), np.array(rec["info"]["train_costs"] or [[0, np.nan]])
-            seeds = per_agent.setdefault(spec["name"], {})
-            if spec["seed"] not in seeds or len(curve) > len(seeds[spec["seed"]][0]):
-                seeds[spec["seed"]] = (curve[:, 0], curve[:, 1], train[:, 0], train[:, 1])
+    per_agent: dict[str, dict] = {}
+    for (agent, seed), rec in trainings.items():
+        curve, train = np.array(rec["info"]["curve"]), np.array(rec["info"]["train_costs"] or [[0, np.nan]])
+        per_agent.setdefault(agent, {})[seed] = (curve[:, 0], curve[:, 1], train[:, 0], train[:, 1])
     plots.learning_curves(per_agent, files["rl_learning_curves"], floor)
     return files

@@ -13,14 +13,14 @@ import thermal_env
 from . import plots, robust, stats
 from .tables import MARGIN_COLUMNS, fmt, friedman_sentence, markdown_table, p_text, run_gains, summary_cell, values_cell
 
-__all__ = ["robust_table", "robust_comparisons", "robust_section", "robust_claim_lines", "margins_section",
-           "robust_figures", "margins_figure"]
+__all__ = ["robust_table", "robust_comparisons", "scored_runs", "paired_cells", "add_holm", "robust_section",
+           "robust_claim_lines", "margins_section", "robust_figures", "margins_figure"]
 
 _SCORES = ("robust_train_mean", "robust_test_mean", "robust_test_cvar20", "robust_test_worst",
            "robust_generalisation_gap")
 
 
-def _scored(every_run: pd.DataFrame) -> pd.DataFrame:
+def scored_runs(every_run: pd.DataFrame) -> pd.DataFrame:
     """One row per scored run (nominal mode's row), with ``tuned_on``: robust, nominal, or fixed."""
     rows = every_run[(every_run["mode"] == "nominal") & (every_run["status"] == "ok")
                      & every_run["track"].isin(("main", "robust"))].dropna(subset=["robust_test_mean"]).copy()
@@ -35,7 +35,7 @@ def _scored(every_run: pd.DataFrame) -> pd.DataFrame:
 def robust_table(every_run: pd.DataFrame) -> pd.DataFrame:
     """Median scores per entry (controller and what it was tuned on), best test mean first."""
     rows = []
-    for entry, group in _scored(every_run).groupby("entry"):
+    for entry, group in scored_runs(every_run).groupby("entry"):
         row = {"entry": entry, "controller": group["controller"].iloc[0], "kind": group["kind"].iloc[0],
                "tuned_on": group["tuned_on"].iloc[0], "n": len(group)}
         for column in (*_SCORES, "cost", "ms"):
@@ -49,7 +49,7 @@ def robust_table(every_run: pd.DataFrame) -> pd.DataFrame:
 def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
     """Robust-tuned optimisers against robust-tuned ``reference`` on the test mean, paired by seed,
     Holm-corrected over them; and each against its own nominal-tuned runs on the same seeds."""
-    scored = _scored(every_run)
+    scored = scored_runs(every_run)
     tuned = scored[scored["track"] == "robust"]
     nominal = scored[(scored["track"] == "main") & (scored["kind"] == "optimizer")]
     by = {c: g.set_index("seed")["robust_test_mean"] for c, g in tuned.groupby("controller")}
@@ -58,18 +58,26 @@ def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.
     for controller, series in by.items():
         row = {"controller": controller}
         if controller != reference and reference in by:
-            c = stats.paired_comparison(series, by[reference])
-            row.update(p=c.p_value, diff=c.median_diff, low=c.median_diff_ci[0], high=c.median_diff_ci[1],
-                       verdict=c.verdict, posterior=max(c.posterior))
+            row.update(paired_cells(series, by[reference]))
         if controller in own:
-            c = stats.paired_comparison(series, own[controller])
-            row.update(p_own=c.p_value, diff_own=c.median_diff, low_own=c.median_diff_ci[0], high_own=c.median_diff_ci[1])
+            row.update({f"{k}_own": v for k, v in paired_cells(series, own[controller]).items()})
         rows.append(row)
-    table = pd.DataFrame(rows)
-    for column in ("p", "p_own"):
+    return add_holm(pd.DataFrame(rows), ("p", "p_own"))
+
+
+def paired_cells(candidate: pd.Series, reference: pd.Series) -> dict:
+    """A paired comparison of test means by seed, as the robust tables' cells: pairs, p, the
+    median difference and its interval, the verdict and its posterior probability."""
+    c = stats.paired_comparison(candidate, reference)
+    return {"n_pairs": c.n, "p": c.p_value, "diff": c.median_diff, "low": c.median_diff_ci[0],
+            "high": c.median_diff_ci[1], "verdict": c.verdict, "posterior": max(c.posterior)}
+
+
+def add_holm(table: pd.DataFrame, columns=("p",)) -> pd.DataFrame:
+    """``table`` with ``<column>_holm``: each p-value column Holm-corrected over its rows."""
+    for column in columns:
         if column in table:
-            valid = table[column].dropna()
-            adjusted = stats.holm(valid.to_dict())
+            adjusted = stats.holm(table[column].dropna().to_dict())
             table[f"{column}_holm"] = [adjusted.get(i, np.nan) for i in table.index]
     return table
 
@@ -97,7 +105,7 @@ def robust_section(every_run: pd.DataFrame, table: pd.DataFrame, paired: pd.Data
 
 
 def _friedman_line(every_run: pd.DataFrame) -> list[str]:
-    scored = _scored(every_run)
+    scored = scored_runs(every_run)
     tuned = scored[scored["track"] == "robust"]
     pivot = tuned.pivot_table(index="seed", columns="controller", values="robust_test_mean").dropna()
     sentence = friedman_sentence(pivot, "the robust-tuned optimisers (test mean, seeds as blocks)")
@@ -176,7 +184,7 @@ def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataF
         return {}
     from .store import spec_hash
 
-    scored = _scored(every_run)
+    scored = scored_runs(every_run)
     test_costs = {spec_hash(r["spec"]): r["robust"]["test_costs"] for r in records if r.get("robust")}
     files = {"robust_test_costs": out / "robust_test_costs.png"}
     plots.test_cost_distributions(_median_test_costs(scored, test_costs), table["entry"].tolist(),

@@ -330,16 +330,14 @@ def _rl_saved(spec: RunSpec, rl_dir: str | None) -> bool:
 def _announce_training(spec: RunSpec, rl_dir: str | None, bar) -> None:
     import importlib.util
 
+    if importlib.util.find_spec("stable_baselines3") is None or _rl_saved(spec, rl_dir):
+        return  # saved, or no 'rl' extra (the run fails, and its record says why)
     from baselines import rl
 
-    if importlib.util.find_spec("stable_baselines3") is None:
-        return  # no 'rl' extra: the run fails, and its record says why
     recipe = rl_recipe(spec)
-    root = Path(rl_dir) if rl_dir else rl.DEFAULT_DIR
-    if not rl.is_cached(recipe, root):
-        bar.write(f"training the RL agent {recipe.name} seed {recipe.seed} ({recipe.budget_episodes:,} episodes; "
-                  f"not saved in {root}; 'thermal-bench train-rl --jobs 2' trains them all, two at a time)",
-                  file=sys.stderr)
+    bar.write(f"training the RL agent {recipe.name} seed {recipe.seed} ({recipe.budget_episodes:,} episodes; "
+              f"not saved in {Path(rl_dir) if rl_dir else rl.DEFAULT_DIR}; 'thermal-bench train-rl --jobs 2' trains "
+              "them all, two at a time)", file=sys.stderr)
 
 
 def remote_workers() -> int:
