@@ -13,7 +13,7 @@ from thermal_env import GainSet
 from .empirical_fuzzy import empirical_fuzzy
 from .tuning_rules import amigo, cohen_coon, itae_setpoint, simc, ziegler_nichols
 
-__all__ = ["available", "get"]
+__all__ = ["available", "get", "rule"]
 
 _BASELINES: dict[str, Callable[[], GainSet]] = {
     "ziegler_nichols": ziegler_nichols,
@@ -30,8 +30,13 @@ def available() -> list[str]:
     return list(_BASELINES)
 
 
-def get(name: str) -> GainSet:
-    """The gain set of the baseline ``name`` (tuned on the nominal plant)."""
+def rule(name: str) -> Callable[[], GainSet]:
+    """The function that computes the baseline ``name``'s gain set (its module is the rule's code)."""
     if name not in _BASELINES:
         raise ValueError(f"unknown baseline {name!r}; available: {available()}")
-    return _BASELINES[name]()
+    return _BASELINES[name]
+
+
+def get(name: str) -> GainSet:
+    """The gain set of the baseline ``name`` (tuned on the nominal plant)."""
+    return rule(name)()

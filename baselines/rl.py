@@ -8,17 +8,20 @@ by the env id). Each is trained on the nominal mode with five seeds, on the nati
 deterministic policy's nominal cost is recorded at every point of :data:`CURVE_EPISODES` (the
 learning curve against training episodes, on the optimisers' axis of evaluations).
 
-Agents live in ``results/rl/<agent>/seed-<k>/``: ``config.json`` (the recipe, with a digest of the
-code of ``thermal_env`` and of this module), ``training.json`` (time, steps/s, the curve) and one
-``episodes-<B>/`` per budget with the policy (``policy.pth``, SB3's ``policy.save``; load it with
-``ActorCriticPolicy.load`` or ``SACPolicy.load``) and the observation statistics (``vecnormalize.pkl``). An agent whose recipe or
-code changed is trained again; a training writes into a ``.partial`` directory renamed at the end,
-so an interrupted one is never taken for a finished agent. ``torch.set_num_threads(1)``: on two
-cores torch's default threads are 10-25x slower.
+Agents live in ``results/rl/<agent>/seed-<k>/``: ``config.json`` (the agent's key: the recipe
+and its provenance, see :func:`training_provenance`), ``training.json`` (time, steps/s, the
+curve) and one ``episodes-<B>/`` per budget with the policy (``policy.pth``, SB3's
+``policy.save``; load it with ``ActorCriticPolicy.load`` or ``SACPolicy.load``) and the
+observation statistics (``vecnormalize.pkl``). An agent whose recipe, training code, training
+libraries or env behaviour changed is trained again (:func:`why_not_cached` says which); a
+training writes into a ``.partial`` directory renamed at the end, so an interrupted one is never
+taken for a finished agent. ``torch.set_num_threads(1)``: on two cores torch's default threads
+are 10-25x slower.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -30,7 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from thermal_env import VERSION, Scenario, evaluate_policy_many, simulate_policy
-from thermal_env.provenance import code_digest
+from thermal_env.fingerprint import behaviour_fingerprint
+from thermal_env.provenance import library_versions, module_digests
 
 __all__ = ["AgentRecipe", "TrainedAgent", "AGENTS", "BUDGETS_EPISODES", "CURVE_EPISODES", "SEEDS", "DEFAULT_DIR",
            "HYPERPARAMS_DIR", "recipe", "snapshot_budgets", "train", "load", "load_or_train", "is_cached", "evaluate_agent",
@@ -56,6 +60,11 @@ BUDGETS_EPISODES = (600, 3000)
 #: training episodes at which the deterministic policy's nominal cost is recorded.
 CURVE_EPISODES = (0, 50, 100, 200, 300, 400, 600, 1000, 1500, 2000, 3000)
 _KEYS_NOT_FOR_SB3 = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "env_kwargs")
+#: The code a training executes besides the env: this module and the SB3 adapter of the vector
+#: env. The env itself is covered by its behaviour fingerprint, not by its source.
+TRAINING_MODULES = ("baselines.rl", "baselines.sb3_vec_env")
+#: The libraries whose versions shape a trained agent.
+TRAINING_LIBRARIES = ("stable-baselines3", "torch", "gymnasium", "numpy")
 
 
 @dataclass(frozen=True)
@@ -77,13 +86,52 @@ class AgentRecipe:
         return dict(AGENT_ENVS[self.env_id])
 
     def as_dict(self) -> dict:
-        return {"name": self.name, "algo": self.algo, "env_id": self.env_id, "env_kwargs": self.env_kwargs(),
+        """The agent's key as data (its ``config.json``): the recipe and its ``provenance``."""
+        env_kwargs = self.env_kwargs()
+        return {"name": self.name, "algo": self.algo, "env_id": self.env_id, "env_kwargs": env_kwargs,
                 "seed": self.seed, "n_envs": self.n_envs, "budget_episodes": self.budget_episodes,
                 "hyperparams": self.hyperparams, "normalize": self.normalize, "env_version": VERSION,
-                "code": code_digest("thermal_env", "baselines.rl", "baselines.zoo", "baselines.sb3_vec_env")}
+                "provenance": training_provenance(self.n_envs, env_kwargs)}
 
     def digest(self) -> str:
+        """A 12-hex-digit hash of :meth:`as_dict`: the agent's key."""
         return hashlib.sha256(json.dumps(self.as_dict(), sort_keys=True).encode()).hexdigest()[:12]
+
+
+def training_provenance(n_envs: int, env_kwargs: dict) -> dict:
+    """What a training depends on besides its recipe: the digests of :data:`TRAINING_MODULES`, the
+    versions of :data:`TRAINING_LIBRARIES`, and the behaviour fingerprint of the training env
+    (``thermal_env.fingerprint``), so that a refactoring of ``thermal_env`` that keeps the env's
+    numbers retrains nothing and one that changes them retrains the agents it affects."""
+    kwargs = json.dumps(env_kwargs, sort_keys=True)
+    return {"code": module_digests(TRAINING_MODULES), "libraries": library_versions(TRAINING_LIBRARIES),
+            "env_fingerprint": _fingerprint(n_envs, kwargs)}
+
+
+@functools.cache  # one per env configuration and process: five seeds share it
+def _fingerprint(n_envs: int, env_kwargs_json: str) -> str:
+    return behaviour_fingerprint(n_envs, json.loads(env_kwargs_json))
+
+
+def why_not_cached(r: AgentRecipe, root: Path = DEFAULT_DIR) -> str:
+    """Why ``root`` holds no finished agent for ``r`` ("" if it does), in a few words."""
+    directory = agent_dir(r, root)
+    try:
+        saved = json.loads((directory / "config.json").read_text())
+    except (OSError, ValueError):
+        return f"not saved in {directory}"
+    wanted = json.loads(json.dumps(r.as_dict()))
+    if saved == wanted:
+        missing = [p.name for p in _agent_files(r, directory) if not p.is_file()]
+        return f"files missing: {', '.join(missing)}" if missing else ""
+    reasons = [f"{k} changed" for k in wanted if k != "provenance" and saved.get(k) != wanted[k]]
+    old, new = saved.get("provenance", {}), wanted["provenance"]
+    reasons += [f"code changed: {m}" for m, d in new["code"].items() if old.get("code", {}).get(m) != d]
+    reasons += [f"{d} {old.get('libraries', {}).get(d, '?')} -> {v}" for d, v in new["libraries"].items()
+                if old.get("libraries", {}).get(d) != v]
+    if old.get("env_fingerprint") != new["env_fingerprint"]:
+        reasons.append("the training env behaves differently (behaviour fingerprint)")
+    return "; ".join(reasons) or "config.json differs"
 
 
 def read_hyperparams(algo: str, env_id: str, directory: Path = HYPERPARAMS_DIR) -> dict:
@@ -173,15 +221,14 @@ def snapshot_budgets(r: AgentRecipe) -> list[int]:
     return sorted({b for b in BUDGETS_EPISODES if b <= r.budget_episodes} | {r.budget_episodes})
 
 
+def _agent_files(r: AgentRecipe, directory: Path) -> list[Path]:
+    return [directory / "training.json", *(directory / f"episodes-{b}" / "policy.pth" for b in snapshot_budgets(r))]
+
+
 def is_cached(r: AgentRecipe, root: Path = DEFAULT_DIR) -> bool:
-    """Whether ``root`` holds a finished agent of exactly this recipe and code."""
-    directory = agent_dir(r, root)
-    try:
-        same = json.loads((directory / "config.json").read_text()) == json.loads(json.dumps(r.as_dict()))
-    except (OSError, ValueError):
-        return False
-    return same and (directory / "training.json").is_file() and all(
-        (directory / f"episodes-{b}" / "policy.pth").is_file() for b in snapshot_budgets(r))
+    """Whether ``root`` holds a finished agent of exactly this key (recipe, training code and
+    libraries, env behaviour): :func:`why_not_cached` says why not."""
+    return why_not_cached(r, root) == ""
 
 
 def train(r: AgentRecipe, root: Path = DEFAULT_DIR, progress: bool = False) -> dict:

@@ -149,7 +149,7 @@ def _seed_list(text: str, name: str = "--seeds") -> list[int]:
 def cmd_tune(args: argparse.Namespace) -> int:
     import optimizers
 
-    from .runner import objective_function
+    from .kinds import objective_function
 
     if args.budget < 1:
         raise ValueError(f"--budget must be >= 1, got {args.budget}")
@@ -188,14 +188,20 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     import time
 
     from . import report
+    from .kinds.rl import RLKind
     from .runner import Interrupted, RunnerError, run_all
     from .store import RunStore, ensure_writable
 
     start = time.perf_counter()
     specs, config = _leaderboard_plan(args)
     out, rl_dir = output_dirs(args)
+    if args.dry_run:  # reads the store, writes nothing
+        from .dry_run import print_plan
+
+        print_plan(specs, out / "store", rl_dir)
+        return 0
     ensure_writable(out, "--out")
-    if any(spec.kind == "rl" for spec in specs):
+    if any(spec.kind == RLKind.name for spec in specs):
         ensure_writable(rl_dir, "--rl-dir")
     store = RunStore(out / "store")
     jobs = args.jobs or (os.cpu_count() or 1)
@@ -218,8 +224,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     if outcome.failed:
         print(f"{len(outcome.failed)} runs failed (rerun the same command to try them again):", file=sys.stderr)
         for record in outcome.failed:
-            spec = record["spec"]
-            print(f"  {spec['label']} seed {spec['seed']}: {record['error']}", file=sys.stderr)
+            print(f"  {record.spec.run_kind.describe(record.spec)}: {record.error}", file=sys.stderr)
         return 1
     return 0
 
@@ -274,8 +279,7 @@ def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
     """Wall times: in a file of their own, never committed (they differ on every run)."""
     per_label: dict[str, float] = {}
     for record in outcome.records:
-        label = record["spec"]["label"]
-        per_label[label] = per_label.get(label, 0.0) + float(record.get("wall_time_s", 0.0))
+        per_label[record.label] = per_label.get(record.label, 0.0) + float(record.wall_time_s)
     path.write_text(json.dumps({"wall_time_s": wall_time_s, "jobs": jobs, "runs": len(outcome.records),
                                 "from_store": outcome.reused, "run_time_s_by_controller": per_label}, indent=2) + "\n")
 
@@ -283,7 +287,7 @@ def _write_timing(path: Path, outcome, wall_time_s: float, jobs: int) -> None:
 def build_parser() -> argparse.ArgumentParser:
     import optimizers
 
-    from .runner import OBJECTIVES
+    from .kinds import OBJECTIVES
 
     parser = argparse.ArgumentParser(prog=_PROG, description=__doc__)
     parser.add_argument("--version", action="version", version=f"%(prog)s {thermal_env.__version__} ({thermal_env.VERSION})")
@@ -308,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--optimizer", default="lmpso", choices=optimizers.available(),
                     help="a registered optimiser, see 'thermal-bench optimizers' (default: lmpso)")
     tu.add_argument("--seed", type=int, default=0, help="the optimiser's seed, >= 0 (default: 0)")
-    tu.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
+    tu.add_argument("--objective", default="nominal", choices=OBJECTIVES,
                     help="a mode's cost (nominal: the paper's) or robust (mean cost over the robust track's 16 "
                          "training scenarios)")
     tu.add_argument("--budget", type=int, default=600, help="objective evaluations (default: 600, the paper's)")
@@ -322,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--out", help="output directory (default: results; results/quick with --quick)")
     lb.add_argument("--seeds", help="number of seeds (default 30; 3 with --quick) or a list like 0,3,7")
     lb.add_argument("--budget", type=int, default=600, help="evaluations per optimiser run (default: 600)")
-    lb.add_argument("--objective", default="nominal", choices=tuple(OBJECTIVES),
+    lb.add_argument("--objective", default="nominal", choices=OBJECTIVES,
                     help="what the main experiment's optimisers tune for: a mode or robust (default: nominal)")
     lb.add_argument("--long-budget", type=int,
                     help="evaluations of the long-budget ranking runs (default: 10x --budget; 0 leaves them out)")
@@ -345,6 +349,8 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--no-baselines", action="store_true", help="leave out the tuning rules and empirical fuzzy")
     lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")
     lb.add_argument("--quiet", action="store_true", help="no progress bar (for CI logs)")
+    lb.add_argument("--dry-run", action="store_true",
+                    help="list which runs the store would serve and which would be computed (and why); run nothing")
     lb.set_defaults(func=cmd_leaderboard)
     return parser
 

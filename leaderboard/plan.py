@@ -1,4 +1,4 @@
-"""Which runs a leaderboard consists of."""
+"""Which runs a leaderboard consists of: the specs of every track, longest first."""
 
 from __future__ import annotations
 
@@ -7,7 +7,12 @@ from baselines import available as baseline_names
 from baselines.model_based import REFERENCES
 from thermal_env import MODES
 
-from .runner import OBJECTIVES, RunSpec
+from .kinds import OBJECTIVES
+from .kinds.baseline import BaselineKind
+from .kinds.optimizer import OptimizerKind
+from .kinds.reference import ReferenceKind
+from .kinds.rl import RLKind
+from .records import RunSpec
 
 __all__ = ["build_specs", "BEST_KNOWN_SEARCHES", "BETAS", "SENSITIVITY_BETAS", "beta_label"]
 
@@ -49,7 +54,7 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     references (Smith predictor, MPC), which have no seed.
     """
     if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {tuple(OBJECTIVES)}, got {objective!r}")
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     names = optimizer_names or optimizers.available()
     unknown = [n for n in names if n not in optimizers.available()]
     if unknown:
@@ -57,24 +62,24 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     scored = bool(robust_seeds)  # the robust track scores every controller on its test set
     specs = []
     if include_references:
-        specs += [RunSpec("reference", name, name, robust_scores=scored) for name in REFERENCES]
+        specs += [RunSpec(ReferenceKind.name, name, name, robust_scores=scored) for name in REFERENCES]
     if best_known_budget:
         objectives = dict.fromkeys([objective, *MODES])
-        specs += [RunSpec("optimizer", name, label, 0, best_known_budget, target, options, track="best_known")
+        specs += [RunSpec(OptimizerKind.name, name, label, 0, best_known_budget, target, options, track="best_known")
                   for target in objectives for label, name, options in BEST_KNOWN_SEARCHES]
     if long_budget:
-        specs += [RunSpec("optimizer", name, name, seed, long_budget, objective, track="long")
+        specs += [RunSpec(OptimizerKind.name, name, name, seed, long_budget, objective, track="long")
                   for seed in long_seeds for name in names]
-    specs += [RunSpec("optimizer", name, name, seed, budget, "robust", track="robust", robust_scores=True)
+    specs += [RunSpec(OptimizerKind.name, name, name, seed, budget, "robust", track="robust", robust_scores=True)
               for seed in robust_seeds for name in names]
-    specs += [RunSpec("optimizer", name, name, seed, budget, objective, robust_scores=scored)
+    specs += [RunSpec(OptimizerKind.name, name, name, seed, budget, objective, robust_scores=scored)
               for name in names for seed in seeds]
     if include_beta and "lmpso" in names:
-        specs += [RunSpec("optimizer", "lmpso", beta_label(beta), seed, budget, objective,
+        specs += [RunSpec(OptimizerKind.name, "lmpso", beta_label(beta), seed, budget, objective,
                           (("beta", beta), ("steps", "stable")), track="beta")
                   for beta in BETAS for seed in seeds]
     if include_baselines:
-        specs += [RunSpec("baseline", name, name, robust_scores=scored) for name in baseline_names()]
+        specs += [RunSpec(BaselineKind.name, name, name, robust_scores=scored) for name in baseline_names()]
     if include_rl:
         specs += rl_specs(rl_seeds, rl_tiny, scored and not rl_tiny)  # tiny agents: a smoke run, 216 episodes each spared
     return specs
@@ -89,7 +94,7 @@ def rl_specs(seeds: list[int], tiny: bool = False, robust_scores: bool = False) 
         recipe = rl.tiny(agent) if tiny else rl.recipe(agent)
         budgets = rl.snapshot_budgets(recipe)
         options = (("tiny", True),) if tiny else ()
-        specs += [RunSpec("rl", agent, f"{agent}@{budget}", seed, budget, options=options,
+        specs += [RunSpec(RLKind.name, agent, f"{agent}@{budget}", seed, budget, options=options,
                           robust_scores=robust_scores and budget == budgets[-1])
                   for seed in seeds for budget in budgets]
     return specs

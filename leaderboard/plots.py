@@ -15,6 +15,8 @@ from thermal_env import as_scenario, simulate
 from thermal_env.floors import full_heat_response
 from thermal_env.spec import N_SAMPLES, SAMPLE_TIME_S, SETPOINT_C
 
+from .kinds.optimizer import OptimizerKind
+
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
            "runtime_ecdf", "test_cost_distributions", "cost_vs_ms", "episodes_axis", "learning_curves",
            "display_name", "DISPLAY_NAMES"]
@@ -155,9 +157,9 @@ def cost_vs_ms(points: dict[str, tuple[np.ndarray, np.ndarray, str]], path: Path
     """Nominal cost against the maximum sensitivity Ms, one marker per run."""
     fig, ax = _figure(figsize=(7.5, 4.6))
     for i, (label, (ms, cost, kind)) in enumerate(sorted(points.items())):
-        marker = "o" if kind == "optimizer" else "*"
-        ax.scatter(ms, cost, s=14 if kind == "optimizer" else 110, marker=marker, color=f"C{i % 10}",
-                   label=display_name(label), alpha=0.75, edgecolors="k" if kind != "optimizer" else "none",
+        marker = "o" if kind == OptimizerKind.name else "*"
+        ax.scatter(ms, cost, s=14 if kind == OptimizerKind.name else 110, marker=marker, color=f"C{i % 10}",
+                   label=display_name(label), alpha=0.75, edgecolors="k" if kind != OptimizerKind.name else "none",
                    linewidths=0.5, zorder=2)
     ax.axvspan(1.2, 2.0, color="0.9", label="usual design range of Ms", zorder=0)
     ax.set_xscale("log")

@@ -15,7 +15,12 @@ import pandas as pd
 from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
 from . import paper, plots, rl_report, robust_report, stats, targets, views
+from .kinds.baseline import BaselineKind
+from .kinds.optimizer import OptimizerKind
+from .kinds.rl import RLKind
 from .plan import SENSITIVITY_BETAS, beta_label
+from .records import RunRecord
+from .results import Results
 from .tables import (
     TABLE_METRICS,
     comparisons,
@@ -33,25 +38,27 @@ from .tables import (
 
 __all__ = ["runs_table", "write_report"]
 
-def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path]:
+def write_report(records: list[RunRecord], out: Path, config: dict) -> dict[str, Path]:
     """Write runs.csv, leaderboard.csv, leaderboard.md, convergence_median.csv and the PNGs.
 
     Every file is a function of ``records``' results and ``config`` alone (no wall times, no
-    count of stored runs): rerunning an unchanged leaderboard rewrites them byte for byte.
+    count of stored runs): rerunning an unchanged leaderboard rewrites them byte for byte. The
+    sections read one :class:`~leaderboard.results.Results`, built here once.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    every_run = runs_table(records)
+    results = Results.of(records)
+    every_run = results.runs
     every_run.to_csv(out / "runs.csv", index=False)
     known = targets.best_known(every_run, dict.fromkeys([config["objective"], *MODES]))
     known.to_csv(out / "best_known.csv", index=False)
     best = known.set_index("objective")["best_known_cost"].to_dict() if len(known) else {}
     runs = every_run[every_run["track"].isin(("main", "beta"))]
-    paired = pd.concat([comparisons(runs), comparisons(runs, kind="rl")], ignore_index=True)
+    paired = pd.concat([comparisons(runs), comparisons(runs, kind=RLKind.name)], ignore_index=True)
     tables = {mode: mode_table(runs, mode, paired=paired, best_known_cost=best.get(mode, np.nan)) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)
 
-    histories = views.histories_by_track(records, "main")
+    histories = results.histories("main")
     conv_rows = []
     for label, runs_h in sorted(histories.items()):
         q1, med, q3 = np.quantile(runs_h, [0.25, 0.5, 0.75], axis=0)
@@ -59,23 +66,23 @@ def write_report(records: list[dict], out: Path, config: dict) -> dict[str, Path
                       for i, (m, a, b) in enumerate(zip(med, q1, q3, strict=True))]
     pd.DataFrame(conv_rows).to_csv(out / "convergence_median.csv", index=False)
 
-    files = _figures(runs, histories, views.histories_by_track(records, "beta"), out, records)
+    files = _figures(runs, results, out)
     files.update(_cd_figure(runs, out))
-    budget_views = _budget_views(records, every_run, known, config, out, files)
-    robust_views = _robust_views(records, every_run, out, files)
-    files.update(rl_report.rl_figures(records, {track: views.histories_by_track(records, track)
-                                                for track in ("main", "long")}, every_run, out))
-    robust_views["rl"] = rl_report.rl_section(every_run, records, paired)
+    budget_views = _budget_views(results, known, config, out, files)
+    robust_views = _robust_views(results, out, files)
+    files.update(rl_report.rl_figures(results, out))
+    robust_views["rl"] = rl_report.rl_section(results, paired)
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views, robust_views))
     return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", "best_known": out / "best_known.csv",
             **files}
 
 
-def _robust_views(records, every_run, out: Path, files: dict[str, Path]) -> dict[str, list[str]]:
+def _robust_views(results: Results, out: Path, files: dict[str, Path]) -> dict[str, list[str]]:
     """The robust track's section and claims line, the margins section, and their figures."""
+    every_run = results.runs
     table = robust_report.robust_table(every_run)
     paired = robust_report.robust_comparisons(every_run) if not table.empty else pd.DataFrame()
-    files.update(robust_report.robust_figures(every_run, records, table, out))
+    files.update(robust_report.robust_figures(results, table, out))
     if robust_report.margins_figure(every_run, out / "cost_vs_ms.png"):
         files["cost_vs_ms"] = out / "cost_vs_ms.png"
     if not table.empty:
@@ -85,14 +92,15 @@ def _robust_views(records, every_run, out: Path, files: dict[str, Path]) -> dict
             "margins": robust_report.margins_section(every_run)}
 
 
-def _budget_views(records, every_run, known, config, out: Path, files: dict[str, Path]) -> list[str]:
+def _budget_views(results: Results, known, config, out: Path, files: dict[str, Path]) -> list[str]:
     """The best-known costs, the ranking at both budgets and the fixed-target view (with its figure)."""
+    every_run = results.runs
     objective = config["objective"]
     md = views.best_known_section(known, config.get("best_known_budget", 0))
     if not len(known) or objective not in set(known["objective"]):
         return md
     best = float(known.set_index("objective").loc[objective, "best_known_cost"])
-    runtimes = views.runtimes_table(records, best)
+    runtimes = views.runtimes_table(results, best)
     runtimes.to_csv(out / "runtimes.csv", index=False)
     md += views.budget_ranking_section(every_run, objective, best,
                                        {"main": config["budget"], "long": config.get("long_budget", 0)})
@@ -104,7 +112,8 @@ def _budget_views(records, every_run, known, config, out: Path, files: dict[str,
     return md + views.fixed_target_section(objective, best, runtimes, figure)
 
 
-def _figures(runs, histories, beta_histories, out: Path, records: list[dict]) -> dict[str, Path]:
+def _figures(runs, results: Results, out: Path) -> dict[str, Path]:
+    histories, beta_histories = results.histories("main"), results.histories("beta")
     files = {}
     floor = physical_floor("nominal")["itae"]
     nominal_ok = main_experiment(runs)
@@ -113,14 +122,14 @@ def _figures(runs, histories, beta_histories, out: Path, records: list[dict]) ->
         files["convergence"] = out / "convergence.png"
         plots.convergence(histories, files["convergence"], floor)
         final = {k: v[:, -1] for k, v in histories.items()}
-        baselines = nominal_ok[nominal_ok["kind"] == "baseline"].set_index("controller")["cost"].to_dict()
+        baselines = nominal_ok[nominal_ok["kind"] == BaselineKind.name].set_index("controller")["cost"].to_dict()
         files["final_costs"] = out / "final_costs.png"
         plots.final_costs(final, files["final_costs"], floor, baselines)
-        optimizers_ok = nominal_ok[nominal_ok["kind"] == "optimizer"]
+        optimizers_ok = nominal_ok[nominal_ok["kind"] == OptimizerKind.name]
         landing = {c: g[[f"gain_{n}" for n in GAIN_NAMES]].to_numpy() for c, g in optimizers_ok.groupby("controller")}
         files["gains"] = out / "gain_landing.png"
         plots.gain_landing(landing, *GainSet.bounds(), GAIN_NAMES, files["gains"])
-    schemes = _response_schemes(runs, nominal_ok, records)
+    schemes = _response_schemes(runs, nominal_ok, results)
     if schemes:
         for mode, name, title in (("nominal", "step_nominal.png", "Step responses (median runs), nominal: the transient"),
                                   ("disturbance", "disturbance.png", "20 % load loss at 400 s (median runs)"),
@@ -138,7 +147,7 @@ def _figures(runs, histories, beta_histories, out: Path, records: list[dict]) ->
     return files
 
 
-def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame, records: list[dict]) -> dict[str, np.ndarray | dict]:
+def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame, results: Results) -> dict[str, np.ndarray | dict]:
     """The paper's schemes A-E, the best tuning rule and the best reference optimiser (their gain
     sets), and the best RL agent (its recorded responses)."""
     schemes = {}
@@ -147,28 +156,28 @@ def _response_schemes(runs: pd.DataFrame, nominal_ok: pd.DataFrame, records: lis
             schemes[f"{letter}: {plots.display_name(controller)}"] = run_gains(median_run(runs, controller))
     medians = nominal_ok.groupby("controller")["cost"].median()
     kinds = nominal_ok.groupby("controller")["kind"].first()
-    rules = medians[(kinds == "baseline") & ~medians.index.isin(list(paper.SCHEMES.values()))]
-    references = medians[(kinds == "optimizer") & ~medians.index.isin(list(paper.SCHEMES.values()))]
+    rules = medians[(kinds == BaselineKind.name) & ~medians.index.isin(list(paper.SCHEMES.values()))]
+    references = medians[(kinds == OptimizerKind.name) & ~medians.index.isin(list(paper.SCHEMES.values()))]
     for what, pool in (("best tuning rule", rules), ("best reference optimiser", references)):
         if len(pool):
             best = pool.idxmin()
             schemes[f"{what}: {plots.display_name(best)}"] = run_gains(median_run(runs, best))
-    agents = [r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "rl" and r.get("trajectories")]
-    by_label: dict[str, list[dict]] = {}
-    for rec in sorted(agents, key=lambda r: (r["metrics"]["nominal"]["cost"], r["spec"]["seed"])):
-        by_label.setdefault(rec["spec"]["label"], []).append(rec)
+    agents = [r for r in results.successful(RLKind.name) if r.trajectories]
+    by_label: dict[str, list[RunRecord]] = {}
+    for rec in sorted(agents, key=lambda r: (r.metrics["nominal"]["cost"], r.spec.seed)):
+        by_label.setdefault(rec.spec.label, []).append(rec)
     if by_label:  # the best agent by median cost, shown by its median seed
-        runs_of = min(by_label.values(), key=lambda rs: (np.median([r["metrics"]["nominal"]["cost"] for r in rs]),
-                                                         rs[0]["spec"]["label"]))
+        runs_of = min(by_label.values(), key=lambda rs: (np.median([r.metrics["nominal"]["cost"] for r in rs]),
+                                                         rs[0].spec.label))
         median = runs_of[(len(runs_of) - 1) // 2]
-        schemes[f"best RL agent: {plots.display_name(median['spec']['label'])} (median seed, "
-                f"{median['spec']['seed']})"] = median["trajectories"]
+        schemes[f"best RL agent: {plots.display_name(median.spec.label)} (median seed, "
+                f"{median.spec.seed})"] = median.trajectories
     return schemes
 
 
 def _nominal_pivot(runs: pd.DataFrame, mode: str = "nominal") -> pd.DataFrame:
     main = main_experiment(runs)
-    main = main[(main["mode"] == mode) & (main["kind"] == "optimizer") & (main["status"] == "ok")]
+    main = main[(main["mode"] == mode) & (main["kind"] == OptimizerKind.name) & (main["status"] == "ok")]
     return main.pivot_table(index="seed", columns="controller", values="cost").dropna()
 
 

@@ -11,6 +11,7 @@ time, the one-axis figure of episodes and the learning curves.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -18,14 +19,20 @@ import pandas as pd
 from thermal_env import MODES, physical_floor
 
 from . import plots, robust_report
+from .kinds.baseline import BaselineKind
+from .kinds.rl import RLKind
 from .tables import fmt, main_experiment, markdown_table, p_text, values_cell
+
+if TYPE_CHECKING:
+    from .records import RunRecord
+    from .results import Results
 
 __all__ = ["rl_section", "rl_robust_comparisons", "rl_curves", "rl_figures", "training_summary"]
 
 
 def _rl(every_run: pd.DataFrame) -> pd.DataFrame:
     runs = main_experiment(every_run)
-    return runs[(runs["kind"] == "rl") & (runs["status"] == "ok")]
+    return runs[(runs["kind"] == RLKind.name) & (runs["status"] == "ok")]
 
 
 def _agent_and_budget(label: str) -> tuple[str, int]:
@@ -33,24 +40,11 @@ def _agent_and_budget(label: str) -> tuple[str, int]:
     return agent, int(budget)
 
 
-def _trainings(records: list[dict]) -> dict[tuple[str, int], dict]:
-    """The successful RL record of each (agent, seed) with the largest budget: its training's
-    whole curve (the snapshots of one training are several runs)."""
-    out: dict[tuple[str, int], dict] = {}
-    for rec in records:
-        spec = rec["spec"]
-        if spec["kind"] == "rl" and rec["status"] == "ok":
-            key = (spec["name"], spec["seed"])
-            if key not in out or spec["budget"] > out[key]["spec"]["budget"]:
-                out[key] = rec
-    return out
-
-
-def training_summary(records: list[dict]) -> pd.DataFrame:
+def training_summary(results: Results) -> pd.DataFrame:
     """One row per trained agent and seed: its training time and env steps/s, counted once."""
-    return pd.DataFrame([{"agent": agent, "seed": seed, "train_seconds": rec["info"]["train_seconds"],
-                          "env_steps_per_s": rec["info"]["env_steps_per_s"], "episodes": rec["spec"]["budget"]}
-                         for (agent, seed), rec in _trainings(records).items()])
+    return pd.DataFrame([{"agent": agent, "seed": seed, "train_seconds": rec.info["train_seconds"],
+                          "env_steps_per_s": rec.info["env_steps_per_s"], "episodes": rec.spec.budget}
+                         for (agent, seed), rec in results.trainings().items()])
 
 
 def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.DataFrame:
@@ -59,13 +53,14 @@ def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> 
     scored = robust_report.scored_runs(every_run)
     ref = scored[(scored["track"] == "robust") & (scored["controller"] == reference)].set_index("seed")["robust_test_mean"]
     rows = [{"controller": controller, **robust_report.paired_cells(group.set_index("seed")["robust_test_mean"], ref)}
-            for controller, group in scored[scored["kind"] == "rl"].groupby("controller")]
+            for controller, group in scored[scored["kind"] == RLKind.name].groupby("controller")]
     return robust_report.add_holm(pd.DataFrame(rows))
 
 
-def rl_section(every_run: pd.DataFrame, records: list[dict], paired: pd.DataFrame, reference: str = "lmpso") -> list[str]:
+def rl_section(results: Results, paired: pd.DataFrame, reference: str = "lmpso") -> list[str]:
     """The RL agents' section: per agent and budget, the cost in every mode, the paired comparison
     with ``reference`` on the nominal plant, the robust test mean and the training cost."""
+    every_run = results.runs
     rl = _rl(every_run)
     if rl.empty:
         return []
@@ -93,7 +88,7 @@ def rl_section(every_run: pd.DataFrame, records: list[dict], paired: pd.DataFram
         cells.append(values_cell(robust) if robust.size else "-")
         rows.append(cells)
     md = ["## RL agents", "", _protocol_text(ref), "", markdown_table(headers, rows), ""]
-    md += _training_lines(records) + _robust_lines(every_run, reference)
+    md += _training_lines(results) + _robust_lines(every_run, reference)
     return md
 
 
@@ -111,8 +106,8 @@ def _protocol_text(ref: pd.DataFrame) -> str:
             "agent, budget and mode.")
 
 
-def _training_lines(records: list[dict]) -> list[str]:
-    summary = training_summary(records)
+def _training_lines(results: Results) -> list[str]:
+    summary = training_summary(results)
     if summary.empty:
         return []
     per_agent = summary.groupby("agent").agg(seconds=("train_seconds", "median"), rate=("env_steps_per_s", "median"),
@@ -137,22 +132,23 @@ def _robust_lines(every_run: pd.DataFrame, reference: str) -> list[str]:
             f"{reference.upper()}:", "", markdown_table(headers, rows), ""]
 
 
-def rl_curves(records: list[dict]) -> pd.DataFrame:
+def rl_curves(results: Results) -> pd.DataFrame:
     """Every agent's learning curve: the deterministic nominal cost at each recorded training episode."""
-    return _curves_table(_trainings(records))
+    return _curves_table(results.trainings())
 
 
-def _curves_table(trainings: dict[tuple[str, int], dict]) -> pd.DataFrame:
+def _curves_table(trainings: dict[tuple[str, int], RunRecord]) -> pd.DataFrame:
     return pd.DataFrame(sorted(({"agent": agent, "seed": seed, "episodes": int(episodes), "nominal_cost": cost}
                                 for (agent, seed), rec in trainings.items()
-                                for episodes, cost in rec["info"]["curve"]),
+                                for episodes, cost in rec.info["curve"]),
                                key=lambda row: (row["agent"], row["seed"], row["episodes"])))
 
 
-def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]], every_run: pd.DataFrame,
-               out: Path) -> dict[str, Path]:
-    """The one-axis figure and the learning curves, and ``rl_curves.csv``; ``histories`` by track."""
-    trainings = _trainings(records)
+def rl_figures(results: Results, out: Path) -> dict[str, Path]:
+    """The one-axis figure and the learning curves, and ``rl_curves.csv``."""
+    every_run = results.runs
+    histories = {track: results.histories(track) for track in ("main", "long")}
+    trainings = results.trainings()
     curves = _curves_table(trainings)
     if curves.empty:
         return {}
@@ -166,7 +162,7 @@ def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]],
     optimisers = {name: [h[name] for h in (histories.get("main", {}), histories.get("long", {})) if name in h]
                   for name in shown}
     baselines = main_experiment(every_run)
-    baselines = baselines[(baselines["kind"] == "baseline") & (baselines["mode"] == "nominal")]
+    baselines = baselines[(baselines["kind"] == BaselineKind.name) & (baselines["mode"] == "nominal")]
     rule = None
     if len(baselines):
         best = baselines.sort_values("cost").iloc[0]
@@ -175,7 +171,7 @@ def rl_figures(records: list[dict], histories: dict[str, dict[str, np.ndarray]],
     plots.episodes_axis(optimisers, agents, files["rl_episodes_axis"], floor, rule)
     per_agent: dict[str, dict] = {}
     for (agent, seed), rec in trainings.items():
-        curve, train = np.array(rec["info"]["curve"]), np.array(rec["info"]["train_costs"] or [[0, np.nan]])
+        curve, train = np.array(rec.info["curve"]), np.array(rec.info["train_costs"] or [[0, np.nan]])
         per_agent.setdefault(agent, {})[seed] = (curve[:, 0], curve[:, 1], train[:, 0], train[:, 1])
     plots.learning_curves(per_agent, files["rl_learning_curves"], floor)
     return files

@@ -11,6 +11,7 @@ import pandas as pd
 import thermal_env
 
 from . import plots, robust, stats
+from .kinds.optimizer import OptimizerKind
 from .tables import MARGIN_COLUMNS, fmt, friedman_sentence, markdown_table, p_text, run_gains, summary_cell, values_cell
 
 __all__ = ["robust_table", "robust_comparisons", "scored_runs", "paired_cells", "add_holm", "robust_section",
@@ -24,9 +25,9 @@ def scored_runs(every_run: pd.DataFrame) -> pd.DataFrame:
     """One row per scored run (nominal mode's row), with ``tuned_on``: robust, nominal, or fixed."""
     rows = every_run[(every_run["mode"] == "nominal") & (every_run["status"] == "ok")
                      & every_run["track"].isin(("main", "robust"))].dropna(subset=["robust_test_mean"]).copy()
-    rows["tuned_on"] = np.where(rows["kind"] != "optimizer", "-",
+    rows["tuned_on"] = np.where(rows["kind"] != OptimizerKind.name, "-",
                                 np.where(rows["track"] == "robust", "training set", rows["objective"]))
-    rows["entry"] = np.where(rows["kind"] != "optimizer", rows["controller"],
+    rows["entry"] = np.where(rows["kind"] != OptimizerKind.name, rows["controller"],
                              rows["controller"] + np.where(rows["track"] == "robust", " (robust-tuned)",
                                                            " (" + rows["objective"] + "-tuned)"))
     return rows
@@ -51,7 +52,7 @@ def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.
     Holm-corrected over them; and each against its own nominal-tuned runs on the same seeds."""
     scored = scored_runs(every_run)
     tuned = scored[scored["track"] == "robust"]
-    nominal = scored[(scored["track"] == "main") & (scored["kind"] == "optimizer")]
+    nominal = scored[(scored["track"] == "main") & (scored["kind"] == OptimizerKind.name)]
     by = {c: g.set_index("seed")["robust_test_mean"] for c, g in tuned.groupby("controller")}
     own = {c: g.set_index("seed")["robust_test_mean"] for c, g in nominal.groupby("controller")}
     rows = []
@@ -178,18 +179,17 @@ def margins_figure(runs: pd.DataFrame, path: Path) -> bool:
     return True
 
 
-def robust_figures(every_run: pd.DataFrame, records: list[dict], table: pd.DataFrame, out: Path) -> dict[str, Path]:
+def robust_figures(results, table: pd.DataFrame, out: Path) -> dict[str, Path]:
     """The test-set cost distributions, and the responses on a worst-case test scenario."""
     if table.empty:
         return {}
-    from .store import spec_hash
-
+    every_run = results.runs
     scored = scored_runs(every_run)
-    test_costs = {spec_hash(r["spec"]): r["robust"]["test_costs"] for r in records if r.get("robust")}
+    test_costs = results.test_costs()
     files = {"robust_test_costs": out / "robust_test_costs.png"}
     plots.test_cost_distributions(_median_test_costs(scored, test_costs), table["entry"].tolist(),
                                   files["robust_test_costs"])
-    fuzzy = scored[scored["kind"] == "optimizer"]
+    fuzzy = scored[scored["kind"] == OptimizerKind.name]
     robust_runs, nominal_runs = fuzzy[fuzzy["track"] == "robust"], fuzzy[fuzzy["track"] == "main"]
     if robust_runs.empty or nominal_runs.empty:
         return files

@@ -1,64 +1,20 @@
-"""The run store and its run key.
+"""The run store: each finished run is one JSON file, ``<store>/<run key>.json``.
 
-Each finished run is one JSON file, ``<store>/<run key>.json``, written atomically (a temporary
-file, then a rename), so a run is stored whole or not at all. The run key is a hash of
-
-* the run's spec (kind, name, seed, budget, objective, options),
-* the versions of every library in :data:`thermal_env.provenance.LIBRARIES`,
-* a digest of the code the run executes (:func:`thermal_env.provenance.code_digest`):
-  ``thermal_env``, ``leaderboard.runner`` and ``leaderboard.robust`` always, ``optimizers`` for optimiser runs (and the
-  module of a plug-in optimiser defined elsewhere), ``baselines`` for baselines and PPO.
-
-So a changed library version or a changed line of that code gives new keys, and the runs are
-recomputed; an unchanged checkout finds every run again. Docstrings and comments do not count.
+A file is written atomically (a temporary file, then a rename), so a run is stored whole or not
+at all. What a key covers is ``leaderboard.keys``'s business; a file holds one
+:class:`~leaderboard.records.RunRecord` (:meth:`~leaderboard.records.RunRecord.to_json`).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
-from dataclasses import asdict
+from collections.abc import Iterator
 from pathlib import Path
 
-from thermal_env.provenance import code_digest, library_versions
+from .records import RunRecord
 
-__all__ = ["RunStore", "run_key", "provenance", "code_modules", "spec_hash"]
-
-#: What a stored record must hold to be used.
-_REQUIRED = ("key", "spec", "status", "error")
-
-
-def code_modules(spec) -> tuple[str, ...]:
-    """The modules and packages whose code shapes the result of ``spec``."""
-    modules = ["thermal_env", "leaderboard.runner", "leaderboard.robust"]
-    if spec.kind == "optimizer":
-        import optimizers
-
-        modules.append("optimizers")
-        module = optimizers.get(spec.name).__module__
-        if module.split(".")[0] != "optimizers":  # a plug-in: its own module counts too
-            modules.append(module)
-    else:
-        modules.append("baselines")
-    return tuple(modules)
-
-
-def provenance(spec) -> dict:
-    """The library versions and the code digest that ``spec``'s result depends on."""
-    return {"versions": library_versions(), "code": code_digest(*code_modules(spec))}
-
-
-def spec_hash(spec) -> str:
-    """A 10-hex-digit hash of the spec alone (a RunSpec or its dict): the run's identity in ``runs.csv``."""
-    data = spec if isinstance(spec, dict) else asdict(spec)
-    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:10]
-
-
-def run_key(spec) -> str:
-    """``<label>-s<seed>-<hash of the spec and its provenance>``: the file name of its record."""
-    payload = json.dumps({"spec": asdict(spec), **provenance(spec)}, sort_keys=True, default=str)
-    return f"{spec.label}-s{spec.seed}-{hashlib.sha256(payload.encode()).hexdigest()[:10]}"
+__all__ = ["RunStore", "ensure_writable"]
 
 
 class RunStore:
@@ -86,7 +42,7 @@ class RunStore:
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.json"
 
-    def load(self, key: str) -> dict | None:
+    def load(self, key: str) -> RunRecord | None:
         """The stored record of ``key``, or None (not stored, or unreadable: then moved aside)."""
         path = self.path(key)
         try:
@@ -94,8 +50,8 @@ class RunStore:
         except FileNotFoundError:
             return None
         try:
-            record = json.loads(text)
-            if not isinstance(record, dict) or any(k not in record for k in _REQUIRED) or record["key"] != key:
+            record = RunRecord.from_json(json.loads(text))
+            if record.key != key:
                 raise ValueError("not a run record of this key")
         except ValueError:  # json.JSONDecodeError is a ValueError
             aside = path.with_name(path.name + ".corrupt")
@@ -104,11 +60,19 @@ class RunStore:
             return None
         return record
 
-    def save(self, record: dict) -> None:
-        path = self.path(record["key"])
+    def save(self, record: RunRecord) -> None:
+        path = self.path(record.key)
         tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-        tmp.write_text(json.dumps(record, allow_nan=True))
+        tmp.write_text(json.dumps(record.to_json(), allow_nan=True))
         os.replace(tmp, path)
+
+    def records(self) -> Iterator[RunRecord]:
+        """Every readable record in the store, of any key (files of other formats are skipped, not moved)."""
+        for path in sorted(self.directory.glob("*.json")):
+            try:
+                yield RunRecord.from_json(json.loads(path.read_text()))
+            except (OSError, ValueError):
+                continue
 
 
 def ensure_writable(directory: Path, what: str) -> None:

@@ -10,9 +10,8 @@ import pandas as pd
 
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES, physical_floor
 
-from . import stats
-from .runner import TRACKS
-from .store import spec_hash
+from . import kinds, stats
+from .records import TRACKS, spec_hash
 
 __all__ = ["runs_table", "mode_table", "comparisons", "TABLE_METRICS", "COMPARISON_COLUMNS", "ROBUST_COLUMNS",
            "MARGIN_COLUMNS"]
@@ -24,7 +23,7 @@ ROBUST_COLUMNS = ("train_mean", "test_mean", "test_cvar20", "test_worst", "gener
 MARGIN_COLUMNS = ("ms", "gain_margin", "phase_margin_deg", "delay_margin_s")
 
 
-def runs_table(records: list[dict]) -> pd.DataFrame:
+def runs_table(records) -> pd.DataFrame:
     """One row per (controller, seed, mode): every metric, the gain set, budget, versions, status.
 
     Optimiser runs also get two measures of their convergence on the objective (the same in
@@ -37,29 +36,27 @@ def runs_table(records: list[dict]) -> pd.DataFrame:
     """
     rows = []
     for rec in records:
-        spec = rec["spec"]
+        spec = rec.spec
         base = {
-            "controller": spec["label"], "kind": spec["kind"], "track": spec.get("track", "main"),
-            "name": spec["name"], "seed": spec["seed"],
-            "objective": spec["objective"], "budget": spec["budget"], "status": rec["status"], "error": rec["error"],
+            "controller": spec.label, "kind": spec.kind, "track": spec.track, "name": spec.name, "seed": spec.seed,
+            "objective": spec.objective, "budget": spec.budget, "status": rec.status, "error": rec.error,
         }
-        gains = rec.get("gains") or [math.nan] * 8
-        last, escape = (stats.convergence_measures(rec["history"], rec["popsize"]) if rec.get("history") and "popsize" in rec
+        gains = rec.gains or [math.nan] * 8
+        last, escape = (stats.convergence_measures(rec.history, rec.popsize) if rec.history and rec.popsize is not None
                         else (math.nan, math.nan))
-        robust = rec.get("robust") or {}
-        margins = rec.get("margins") or {}
+        robust = rec.robust or {}
+        margins = rec.margins or {}
         tail = {**{f"gain_{n}": g for n, g in zip(GAIN_NAMES, gains, strict=True)},
                 "last_improvement_eval": last, "stall_escape_rate": escape,
                 **{f"robust_{k}": robust.get(k, math.nan) for k in ROBUST_COLUMNS},
                 **{k: margins.get(k, math.nan) for k in MARGIN_COLUMNS},
-                "versions": ";".join(f"{k}={v}" for k, v in rec["versions"].items()),
+                "versions": ";".join(f"{k}={v}" for k, v in rec.versions.items()),
                 "config_hash": spec_hash(spec)}
         for mode in MODES:
-            metrics = (rec.get("metrics") or {}).get(mode, {})
+            metrics = (rec.metrics or {}).get(mode, {})
             rows.append({**base, "mode": mode, **{m: metrics.get(m, math.nan) for m in METRIC_NAMES}, **tail})
     table = pd.DataFrame(rows)
-    order = {"optimizer": 0, "baseline": 1, "reference": 2, "rl": 3}
-    table["_kind"] = table["kind"].map(order)
+    table["_kind"] = table["kind"].map(lambda name: kinds.get(name).order)
     table["_track"] = table["track"].map({t: i for i, t in enumerate(TRACKS)})
     table["_mode"] = table["mode"].map({m: i for i, m in enumerate(MODES)})
     table = table.sort_values(["_track", "_kind", "controller", "objective", "seed", "_mode"])
@@ -112,7 +109,7 @@ COMPARISON_COLUMNS = ("n_pairs", "p_vs_ref", "p_vs_ref_holm", "diff_vs_ref_media
                       "posterior_better", "verdict")
 
 
-def comparisons(runs: pd.DataFrame, reference: str = "lmpso", kind: str = "optimizer") -> pd.DataFrame:
+def comparisons(runs: pd.DataFrame, reference: str = "lmpso", kind: str = kinds.OptimizerKind.name) -> pd.DataFrame:
     """Every controller of ``kind`` in the main experiment against ``reference`` in every mode, paired by seed.
 
     One row per (mode, controller); ``p_vs_ref_holm`` is Holm-corrected over all the rows: the

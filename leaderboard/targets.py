@@ -22,6 +22,8 @@ import pandas as pd
 
 from thermal_env import MODES
 
+from .kinds import gain_set_kinds
+
 __all__ = ["TARGET_FACTORS", "objective_costs", "best_known", "regret_pct", "runtimes", "expected_running_time",
            "runtime_ecdf"]
 
@@ -36,7 +38,7 @@ def objective_costs(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
     One row per run (``config_hash``) of an optimiser or a baseline, with its controller, track,
     the objective it was tuned on, seed and budget. PPO rows are left out: a PPO agent is not a gain set.
     """
-    gain_sets = runs[(runs["status"] == "ok") & runs["kind"].isin(("optimizer", "baseline"))]
+    gain_sets = runs[(runs["status"] == "ok") & runs["kind"].isin(gain_set_kinds())]
     if objective in MODES:
         ok = gain_sets[gain_sets["mode"] == objective]
         costs = ok.pivot_table(index="config_hash", columns="mode", values="cost")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -10,34 +11,26 @@ import pandas as pd
 from thermal_env import GAIN_NAMES
 
 from . import plots, stats, targets
+from .kinds.optimizer import OptimizerKind
 from .tables import fmt, markdown_table, p_text, values_cell
 
-__all__ = ["histories_by_track", "runtimes_table", "best_known_section", "fixed_target_section", "budget_ranking_section",
+if TYPE_CHECKING:
+    from .results import Results
+
+__all__ = ["runtimes_table", "best_known_section", "fixed_target_section", "budget_ranking_section",
            "runtime_figure"]
 
 
-def histories_by_track(records: list[dict], track: str) -> dict[str, np.ndarray]:
-    """The best-so-far histories of the successful optimiser runs of ``track``, by controller (seed order)."""
-    chosen = sorted((r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
-                     and r["spec"].get("track", "main") == track), key=lambda r: (r["spec"]["label"], r["spec"]["seed"]))
-    out: dict[str, list] = {}
-    for rec in chosen:
-        out.setdefault(rec["spec"]["label"], []).append(rec["history"])
-    return {label: np.array(h, dtype=float) for label, h in out.items()}
-
-
-def runtimes_table(records: list[dict], best: float, tracks=("main", "long")) -> pd.DataFrame:
+def runtimes_table(results: Results, best: float, tracks=("main", "long")) -> pd.DataFrame:
     """Every optimiser run's evaluations to each target (``inf``: not reached): ``runtimes.csv``,
     from which the ERT tables and the runtime ECDF are computed."""
     target_values = best * np.array(targets.TARGET_FACTORS)
     rows = []
     for track in tracks:
-        for rec in sorted((r for r in records if r["status"] == "ok" and r["spec"]["kind"] == "optimizer"
-                           and r["spec"].get("track", "main") == track),
-                          key=lambda r: (r["spec"]["label"], r["spec"]["seed"])):
-            runtime = targets.runtimes(rec["history"], target_values)
-            rows += [{"controller": rec["spec"]["label"], "track": track, "seed": rec["spec"]["seed"],
-                      "budget": len(rec["history"]), "target_factor": f, "target_cost": t, "runtime": r}
+        for rec in results.successful(OptimizerKind.name, track):
+            runtime = targets.runtimes(rec.history, target_values)
+            rows += [{"controller": rec.spec.label, "track": track, "seed": rec.spec.seed,
+                      "budget": len(rec.history), "target_factor": f, "target_cost": t, "runtime": r}
                      for f, t, r in zip(targets.TARGET_FACTORS, target_values, runtime, strict=True)]
     return pd.DataFrame(rows)
 

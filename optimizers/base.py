@@ -102,6 +102,9 @@ class Optimizer:
     """
 
     name = "base"
+    #: The distributions the algorithm wraps, whose versions shape its results (numpy, which
+    #: every optimiser uses, is not listed): the leaderboard's run key covers their versions.
+    libraries: tuple[str, ...] = ()
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
         self.lower, self.upper = as_bounds(bounds)

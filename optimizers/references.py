@@ -56,6 +56,7 @@ class CMAES(Optimizer):
     """
 
     name = "cmaes"
+    libraries = ("cma",)
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, sigma0: float = 0.3,
                  restarts: str | None = None) -> None:
@@ -106,6 +107,7 @@ class DifferentialEvolution(CallbackDriven):
     """scipy's ``differential_evolution``, one generation per batch."""
 
     name = "de"
+    libraries = ("scipy",)
 
     def _run(self, objective) -> None:
         from scipy.optimize import differential_evolution
@@ -129,6 +131,7 @@ class PySwarmsGlobalBest(CallbackDriven):
     """pyswarms' ``GlobalBestPSO`` (w = 0.7298, c1 = c2 = 1.49618)."""
 
     name = "pyswarms"
+    libraries = ("pyswarms",)
 
     def _run(self, objective) -> None:
         init = self.uniform(self.popsize)
@@ -154,6 +157,7 @@ class NGOpt(Optimizer):
     """nevergrad's NGOpt, ``popsize`` candidates per batch."""
 
     name = "ngopt"
+    libraries = ("nevergrad",)
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
         super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter)

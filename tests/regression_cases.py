@@ -1,7 +1,6 @@
 """The fixed runs behind tests/data/optimizer_regression.json."""
 
 import optimizers
-from thermal_env.provenance import libraries_of
 from thermal_env.provenance import library_versions as _versions
 
 from .functions import BOX_8D, rosenbrock
@@ -13,5 +12,5 @@ def regression_run(name: str) -> float:
 
 
 def library_versions(name: str) -> dict[str, str]:
-    """Versions of the libraries the optimiser wraps (empty for our own), from the table the run key uses."""
-    return _versions(libraries_of(name))
+    """Versions of the libraries the optimiser wraps (empty for our own): its ``libraries``, which the run key covers."""
+    return _versions(optimizers.get(name).libraries)

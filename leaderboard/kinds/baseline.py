@@ -1,0 +1,39 @@
+"""Baseline runs: a gain set that no optimiser found (a tuning rule, the empirical fuzzy)."""
+
+from __future__ import annotations
+
+from thermal_env.evaluate import evaluate
+from thermal_env.spec import MODES
+
+from .base import EPISODE_S, RunContext, RunKind, robust_episodes
+
+__all__ = ["BaselineKind"]
+
+
+class BaselineKind(RunKind):
+    """A gain-set baseline of ``baselines`` (``baselines.get(name)``), scored as an optimiser's result."""
+
+    name = "baseline"
+    order = 1
+    gain_set = True
+    libraries = ("numpy", "numba", "scipy")  # scipy: the margins
+
+    @staticmethod
+    def rule(spec):
+        import baselines
+
+        return baselines.rule(spec.name)
+
+    def perform(self, spec, context: RunContext) -> dict:
+        from .analysis import gain_set_analysis
+
+        gains = self.rule(spec)().to_array()
+        return {"gains": gains.tolist(), "metrics": {mode: evaluate(gains, mode) for mode in MODES},
+                **gain_set_analysis(gains, spec.robust_scores)}
+
+    def entry_modules(self, spec) -> tuple[str, ...]:
+        robust = ("leaderboard.robust",) if spec.robust_scores else ()
+        return (type(self).__module__, self.rule(spec).__module__, "leaderboard.kinds.analysis", *robust)
+
+    def expected_cost(self, spec, context: RunContext) -> float:
+        return (len(MODES) + (robust_episodes() if spec.robust_scores else 0)) * EPISODE_S

@@ -1,0 +1,98 @@
+"""Optimiser runs: an optimiser tunes the gain set with one seed and budget, for one objective."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from thermal_env.evaluate import evaluate, evaluate_batch
+from thermal_env.gains import GainSet
+from thermal_env.spec import MODES
+
+from .base import EPISODE_S, RunContext, RunKind, robust_episodes
+
+__all__ = ["OptimizerKind", "OBJECTIVES", "objective_scenarios", "objective_function"]
+
+#: What an optimiser can tune for: the cost in one mode (the paper's is ``nominal``), or
+#: ``robust``, the mean cost over the robust track's 16 training scenarios (``leaderboard.robust``).
+OBJECTIVES = (*MODES, "robust")
+
+#: Tracks whose runs also record their margins (and, when asked, their robust-track scores).
+_ANALYSED_TRACKS = ("main", "robust")
+
+def objective_scenarios(objective: str) -> tuple:
+    """The modes or scenarios whose mean cost ``objective`` is."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if objective == "robust":
+        from leaderboard.robust import training_set
+
+        return training_set()
+    return (objective,)
+
+
+def objective_function(objective: str, workers: int | None = None):
+    """The batch objective of ``objective``: (n, 8) gain sets -> (n,) costs, on ``workers`` threads."""
+    scenarios = objective_scenarios(objective)
+    if len(scenarios) == 1:
+        return lambda X: evaluate_batch(X, scenarios[0], workers=workers)["cost"]
+    return lambda X: np.mean([evaluate_batch(X, s, workers=workers)["cost"] for s in scenarios], axis=0)
+
+
+class OptimizerKind(RunKind):
+    """An optimiser of ``optimizers`` (or a plug-in) over the search box; its key digests the
+    modules of the optimiser's class, its bases and what they import, and the evaluator's."""
+
+    name = "optimizer"
+    order = 0
+    gain_set = True
+
+    @staticmethod
+    def optimizer_class(spec):
+        import optimizers
+
+        return optimizers.get(spec.name)
+
+    def perform(self, spec, context: RunContext) -> dict:
+        cls = self.optimizer_class(spec)
+        opt = cls(GainSet.bounds(), seed=spec.seed, **dict(spec.options))
+        result = opt.minimize(objective_function(spec.objective, context.workers), spec.budget)
+        gains = result.x
+        record = {"gains": gains.tolist(), "metrics": {mode: evaluate(gains, mode) for mode in MODES},
+                  "history": result.history.tolist(), "popsize": opt.popsize, "info": _json_ready(result.info)}
+        if spec.track in _ANALYSED_TRACKS:
+            from .analysis import gain_set_analysis
+
+            record.update(gain_set_analysis(gains, spec.robust_scores))
+        return record
+
+    def entry_modules(self, spec) -> tuple[str, ...]:
+        modules = [type(self).__module__, self.optimizer_class(spec).__module__]
+        if spec.track in _ANALYSED_TRACKS:
+            modules.append("leaderboard.kinds.analysis")
+        if spec.objective == "robust" or (spec.track in _ANALYSED_TRACKS and spec.robust_scores):
+            modules.append("leaderboard.robust")
+        return tuple(modules)
+
+    def packages(self, spec) -> tuple[str, ...]:
+        plug_in = self.optimizer_class(spec).__module__.split(".")[0]
+        return tuple(dict.fromkeys((*super().packages(spec), plug_in)))
+
+    def libraries_of(self, spec) -> tuple[str, ...]:
+        extra = ("scipy",) if spec.track in _ANALYSED_TRACKS else ()  # the margins' root finding
+        return tuple(dict.fromkeys((*self.libraries, *extra, *self.optimizer_class(spec).libraries)))
+
+    def expected_cost(self, spec, context: RunContext) -> float:
+        episodes = spec.budget * len(objective_scenarios(spec.objective)) + len(MODES)
+        if spec.track in _ANALYSED_TRACKS and spec.robust_scores:
+            episodes += robust_episodes()
+        return episodes * EPISODE_S
+
+
+def _json_ready(value):
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

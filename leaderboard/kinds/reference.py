@@ -1,0 +1,46 @@
+"""Reference runs: the model-based controllers that know the nominal model (Smith predictor, MPC)."""
+
+from __future__ import annotations
+
+from thermal_env.rollout import evaluate_policy, simulate_policy
+from thermal_env.spec import MODES
+
+from .base import RESPONSE_MODES, RunContext, RunKind, robust_episodes
+from .policy import policy_episodes
+
+__all__ = ["ReferenceKind"]
+
+#: Seconds of one Python-level episode of a reference policy (measured: about 0.1 s for the
+#: Smith predictor at 0.1 s and for the MPC at 1 s), for the progress display.
+_EPISODE_S = 0.1
+
+
+class ReferenceKind(RunKind):
+    """A model-based reference of ``baselines.model_based``, played through the env as a heater policy."""
+
+    name = "reference"
+    order = 2
+    libraries = ("numpy", "numba", "gymnasium", "osqp", "scipy")  # osqp and scipy.sparse: the MPC
+
+    def perform(self, spec, context: RunContext) -> dict:
+        from baselines import model_based
+
+        def episode(scenario, simulate: bool = False):
+            policy, interval = model_based.reference_policy(spec.name)
+            run = simulate_policy if simulate else evaluate_policy
+            return run(policy, scenario, action_type="heater", control_interval_s=interval)
+
+        record = {**policy_episodes(lambda mode: episode(mode, simulate=True), episode)}
+        if spec.robust_scores:
+            from leaderboard.robust import scores
+
+            record["robust"] = scores(lambda scenario: episode(scenario)["cost"])
+        return record
+
+    def entry_modules(self, spec) -> tuple[str, ...]:
+        robust = ("leaderboard.robust",) if spec.robust_scores else ()
+        return (type(self).__module__, "baselines.model_based", *robust)
+
+    def expected_cost(self, spec, context: RunContext) -> float:
+        episodes = len(set(MODES) | set(RESPONSE_MODES)) + (robust_episodes() if spec.robust_scores else 0)
+        return episodes * _EPISODE_S
