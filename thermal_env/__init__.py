@@ -4,6 +4,7 @@ import gymnasium as _gym
 
 from .controller import FuzzyPIDController
 from .env import REWARD_SCALE, ThermalFOPDTEnv
+from .env_config import EnvConfig
 from .evaluate import METRIC_NAMES, Trajectory, evaluate, evaluate_batch, metric_names, simulate
 from .families import scenario_family
 from .floors import physical_floor
@@ -26,6 +27,7 @@ __all__ = [
     "ClosedLoop",
     "DEFAULT_GAINS",
     "Drift",
+    "EnvConfig",
     "FuzzyPIDController",
     "FuzzyPIDPolicy",
     "GAIN_NAMES",

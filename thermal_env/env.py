@@ -4,23 +4,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .gains import DEFAULT_GAINS, as_gain_array
+from .env_config import ACTION_TYPES, OBSERVATIONS, EnvConfig, as_env_config
 from .loop import ClosedLoop
 from .scenario import Scenario, as_scenario
-from .spec import HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN, VERSION
+from .spec import N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN, VERSION
 
 __all__ = ["ThermalFOPDTEnv", "REWARD_SCALE", "ACTION_TYPES", "OBSERVATIONS", "OBSERVATION_NAMES"]
 
 #: The episode return times REWARD_SCALE equals minus the episode's cost J.
 REWARD_SCALE = 1e4
-ACTION_TYPES: tuple[str, ...] = ("gains", "heater")
-OBSERVATIONS: tuple[str, ...] = ("default", "markov")
 OBSERVATION_NAMES: tuple[str, ...] = ("e_c", "ec_c_per_s", "integral_c_s", "u_prev", "time_fraction")
 _RANDOMIZE_KEYS = ("gain", "time_constant_s", "dead_time_s")
 #: Bounds of the observation entries: far outside anything the process can reach
@@ -114,31 +113,44 @@ class ThermalFOPDTEnv(gym.Env):
 
     ```python
     import gymnasium as gym
-    import thermal_env
-    env = gym.make("ThermalFOPDT-v0", mode="composite")
+    from thermal_env import EnvConfig
+    config = EnvConfig(action_type="heater", control_interval_s=1.0, observation="markov")
+    env = gym.make("ThermalFOPDT-v0", mode="composite", config=config)
+    # the same env: the fields of EnvConfig as keywords
+    env = gym.make("ThermalFOPDT-v0", mode="composite", action_type="heater", control_interval_s=1.0,
+                   observation="markov")
     ```
+
+    The plant's side:
 
     * ``mode`` ("nominal"): "nominal", "disturbance", "composite", "drift", or any
       ``thermal_env.Scenario`` (your own plant, including dead times that are not a
       multiple of 0.1 s, load step and drift).
-    * ``action_type`` ("gains"): "gains" or "heater".
-    * ``gains`` (``DEFAULT_GAINS``): the base gains and output scalings used with
-      ``action_type="gains"`` (Ke and Kec are not used: the agent is the fuzzy engine).
-    * ``control_interval_s`` (0.1): seconds per step, a multiple of 0.1 s; the last
-      step is shorter if it does not divide the horizon.
-    * ``noise_std_c`` (0.0): standard deviation of the measurement noise, degC.
     * ``randomize`` (None): ranges ``{"gain": (lo, hi), "time_constant_s": (lo, hi),
       "dead_time_s": (lo, hi)}`` (any subset) drawn uniformly at each reset; only in the
       scenarios without drift. Dead times need not be whole samples: they are
       discretised exactly (``thermal_env.scenario``).
     * ``render_mode`` (None): "rgb_array" returns the response so far (y, r, u) as an
       RGB uint8 image.
+
+    The agent interface, ``config`` (``EnvConfig()``): a :class:`thermal_env.EnvConfig`, frozen
+    and validated when it is made, or a mapping of its fields; or its fields as keywords (not
+    both). The fields, with their defaults:
+
+    * ``action_type`` ("gains"): "gains" or "heater".
+    * ``gains`` (None, i.e. ``DEFAULT_GAINS``): the base gains and output scalings used with
+      ``action_type="gains"`` (Ke and Kec are not used: the agent is the fuzzy engine).
+    * ``control_interval_s`` (0.1): seconds per step, a multiple of 0.1 s; the last
+      step is shorter if it does not divide the horizon.
+    * ``noise_std_c`` (0.0): standard deviation of the measurement noise, degC.
     * ``observation`` ("default"): "default" (the five entries) or "markov" (with the dead-time
       pipeline, see Observation Space).
     * ``markov_window_s`` (None): with ``observation="markov"``, the seconds of past commands to
       append (n = ceil(window / control interval)); by default the scenario's dead time. Fix it
       to run an agent trained on one dead time on plants with another: its observation keeps
       the size it was trained with (the most recent commands).
+
+    The env keeps the config as ``env.unwrapped.config``.
 
     ## Version History
 
@@ -152,47 +164,41 @@ class ThermalFOPDTEnv(gym.Env):
     def __init__(
         self,
         mode: str | Scenario = "nominal",
-        action_type: str = "gains",
-        gains=None,
-        control_interval_s: float = SAMPLE_TIME_S,
-        noise_std_c: float = 0.0,
+        *,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         randomize: dict[str, tuple[float, float]] | None = None,
         render_mode: str | None = None,
-        observation: str = "default",
-        markov_window_s: float | None = None,
+        **interface: Any,
     ) -> None:
         self.scenario = as_scenario(mode)
         self.mode = mode if isinstance(mode, str) else self.scenario.name
-        if action_type not in ACTION_TYPES:
-            raise ValueError(f"action_type must be one of {ACTION_TYPES}, got {action_type!r}")
-        self.action_type = action_type
-        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
-        self.steps_per_action = _samples_per_interval(control_interval_s)
+        #: The agent interface: ``config``, or the one the keywords ``interface`` give.
+        self.config = config = as_env_config(config, **interface)
+        self.action_type = config.action_type
+        self.gains = config.gains_array
+        self.steps_per_action = config.samples_per_interval
         self.control_interval_s = self.steps_per_action * SAMPLE_TIME_S
-        if not np.isfinite(noise_std_c) or noise_std_c < 0.0:
-            raise ValueError(f"noise_std_c must be a finite number >= 0 (degC), got {noise_std_c!r}")
-        self.noise_std_c = float(noise_std_c)
+        self.noise_std_c = config.noise_std_c
         self.randomize = _check_randomize(randomize, self.scenario)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
 
-        if observation not in OBSERVATIONS:
-            raise ValueError(f"observation must be one of {OBSERVATIONS}, got {observation!r}")
-        self.observation_type = observation
-        #: Commands in the dead-time pipeline that the Markov observation appends (one per control interval).
-        self.pipeline_length = _pipeline_length(self.scenario, self.randomize, self.steps_per_action,
-                                                markov_window_s) if observation == "markov" else 0
+        self.observation_type = config.observation
+        #: Commands in the dead-time pipeline that the Markov observation appends (one per control interval),
+        #: over the longest dead time the env can draw unless ``markov_window_s`` fixes the window.
+        self.pipeline_length = config.pipeline_length(
+            self.randomize.get("dead_time_s", (0.0, self.scenario.plant.dead_time_s))[1])
 
-        n_act = 3 if action_type == "gains" else 1
+        n_act = config.action_size
         self._n_actions = n_act
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         low = np.concatenate([_OBSERVATION_LOW, np.full(self.pipeline_length, U_MIN, dtype=np.float32)])
         high = np.concatenate([OBSERVATION_BOUND, np.full(self.pipeline_length, U_MAX, dtype=np.float32)])
         self.observation_space = spaces.Box(low=low, high=high, dtype=np.float32)
-        source = "phi" if action_type == "gains" else "heater"
+        source = "phi" if self.action_type == "gains" else "heater"
         self._loop = ClosedLoop(self.scenario, self.gains, source=source,
-                                record=render_mode is not None or observation == "markov")
+                                record=render_mode is not None or config.observation == "markov")
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -255,31 +261,6 @@ class ThermalFOPDTEnv(gym.Env):
         # a fixed order of draws, so that a seed gives the same plant whatever the dict's order
         drawn = {key: self.np_random.uniform(*self.randomize[key]) for key in _RANDOMIZE_KEYS if key in self.randomize}
         return dataclasses.replace(self.scenario, plant=dataclasses.replace(self.scenario.plant, **drawn))
-
-
-def _pipeline_length(scenario: Scenario, randomize: dict, samples_per_interval: int,
-                     window_s: float | None = None) -> int:
-    """Control intervals that cover ``window_s``, by default the longest dead time the env can draw."""
-    if window_s is None:
-        dead_time_s = randomize.get("dead_time_s", (0.0, scenario.plant.dead_time_s))[1]
-    elif isinstance(window_s, bool) or not isinstance(window_s, (int, float, np.integer, np.floating)) or not (
-            0.0 < window_s <= N_SAMPLES * SAMPLE_TIME_S):
-        raise ValueError(f"markov_window_s must be a number of seconds in (0, {N_SAMPLES * SAMPLE_TIME_S:g}], "
-                         f"got {window_s!r}")
-    else:
-        dead_time_s = float(window_s)
-    samples = min(math.ceil(dead_time_s / SAMPLE_TIME_S - 1e-9), N_SAMPLES)
-    return math.ceil(samples / samples_per_interval)
-
-
-def _samples_per_interval(control_interval_s: float) -> int:
-    steps = round(control_interval_s / SAMPLE_TIME_S) if np.isfinite(control_interval_s) else 0
-    if steps < 1 or steps > N_SAMPLES or abs(steps * SAMPLE_TIME_S - control_interval_s) > 1e-9:
-        raise ValueError(
-            f"control_interval_s must be a multiple of {SAMPLE_TIME_S} s between {SAMPLE_TIME_S} and {HORIZON_S}, "
-            f"got {control_interval_s!r}"
-        )
-    return int(steps)
 
 
 def _check_randomize(randomize, scenario: Scenario) -> dict[str, tuple[float, float]]:

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 from .env import ThermalFOPDTEnv
+from .env_config import EnvConfig, as_env_config
 from .evaluate import Trajectory
 from .scenario import Scenario
 from .spec import N_SAMPLES, SAMPLE_TIME_S
@@ -20,13 +21,9 @@ def evaluate_policy(
     policy: Callable[[Any], Any],
     mode: str | Scenario = "nominal",
     *,
-    action_type: str = "gains",
-    gains=None,
-    control_interval_s: float = SAMPLE_TIME_S,
-    noise_std_c: float = 0.0,
+    config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
-    observation: str = "default",
-    markov_window_s: float | None = None,
+    **interface: Any,
 ) -> dict[str, float]:
     """Roll ``policy`` through one episode of ``ThermalFOPDT-v0``; the metrics of ``evaluate``.
 
@@ -38,20 +35,18 @@ def evaluate_policy(
         ``predict``, a model-based controller, :class:`~thermal_env.FuzzyPIDPolicy`.
     mode : str or Scenario
         A mode name or any :class:`~thermal_env.Scenario`.
-    action_type : {"gains", "heater"}
-        What the actions are: fuzzy corrections (phi_p, phi_i, phi_d) applied to ``gains``, or
-        the heater command mapped from [-1, 1] to [0, 200].
-    gains : GainSet, mapping or array of 8 numbers, optional
-        The base gains and output scalings for ``action_type="gains"`` (``DEFAULT_GAINS``).
-    control_interval_s : float
-        Seconds per action, a multiple of 0.1 s.
-    noise_std_c : float
-        Measurement noise (degC); drawn from ``seed``. The metrics are on the true temperature.
+    config : EnvConfig or mapping, optional
+        The agent interface (:class:`~thermal_env.EnvConfig`: action type, base gains, control
+        interval, measurement noise, observation, Markov window); ``EnvConfig()`` if neither it
+        nor keywords are given. Measurement noise is drawn from ``seed``; the metrics are on the
+        true temperature.
     seed : int or None
         Passed to ``env.reset``.
-    observation, markov_window_s
-        The env's observation (``"default"`` or ``"markov"``) and Markov window, see
-        ``ThermalFOPDTEnv``.
+    **interface
+        Instead of ``config``, its fields as keywords (``action_type="heater"``,
+        ``gains=...``, ``control_interval_s=...``, ``noise_std_c=...``, ``observation=...``,
+        ``markov_window_s=...``), as :func:`~thermal_env.env_config.as_env_config` reads them.
+        Giving both ``config`` and keywords is a ``ValueError``.
 
     Returns
     -------
@@ -63,9 +58,12 @@ def evaluate_policy(
     >>> from thermal_env import DEFAULT_GAINS, FuzzyPIDPolicy, evaluate, evaluate_policy
     >>> evaluate_policy(FuzzyPIDPolicy(DEFAULT_GAINS), "composite", gains=DEFAULT_GAINS) == evaluate(DEFAULT_GAINS, "composite")
     True
+    >>> from thermal_env import EnvConfig
+    >>> config = EnvConfig(gains=DEFAULT_GAINS)
+    >>> evaluate_policy(FuzzyPIDPolicy(DEFAULT_GAINS), "composite", config=config) == evaluate(DEFAULT_GAINS, "composite")
+    True
     """
-    env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
-                          noise_std_c=noise_std_c, observation=observation, markov_window_s=markov_window_s)
+    env = ThermalFOPDTEnv(mode=mode, config=config, **interface)
     return _rollout(policy, env, seed)[0]
 
 
@@ -73,22 +71,17 @@ def simulate_policy(
     policy: Callable[[Any], Any],
     mode: str | Scenario = "nominal",
     *,
-    action_type: str = "gains",
-    gains=None,
-    control_interval_s: float = SAMPLE_TIME_S,
-    noise_std_c: float = 0.0,
+    config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
-    observation: str = "default",
-    markov_window_s: float | None = None,
+    **interface: Any,
 ) -> Trajectory:
     """Roll ``policy`` through one episode as :func:`evaluate_policy` does; its :class:`Trajectory`.
 
-    The arguments are :func:`evaluate_policy`'s; the trajectory holds every 0.1 s sample and
-    the metrics, like :func:`~thermal_env.simulate` for a gain set.
+    The arguments (``config`` or its fields as keywords, ``seed``) are :func:`evaluate_policy`'s;
+    the trajectory holds every 0.1 s sample and the metrics, like :func:`~thermal_env.simulate`
+    for a gain set.
     """
-    env = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
-                          noise_std_c=noise_std_c, observation=observation, markov_window_s=markov_window_s,
-                          render_mode="rgb_array")
+    env = ThermalFOPDTEnv(mode=mode, config=config, render_mode="rgb_array", **interface)
     metrics, loop = _rollout(policy, env, seed)
     return Trajectory(t=np.arange(N_SAMPLES) * SAMPLE_TIME_S, metrics=metrics, **loop.trajectory())
 
@@ -97,13 +90,9 @@ def evaluate_policy_many(
     policy: Callable[[np.ndarray], Any],
     modes,
     *,
-    action_type: str = "gains",
-    gains=None,
-    control_interval_s: float = SAMPLE_TIME_S,
-    noise_std_c: float = 0.0,
+    config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
-    observation: str = "default",
-    markov_window_s: float | None = None,
+    **interface: Any,
 ) -> list[dict[str, float]]:
     """Roll one batched ``policy`` through an episode of every mode at once; each episode's metrics.
 
@@ -120,8 +109,9 @@ def evaluate_policy_many(
     modes : sequence of str or Scenario
         The plants, at least one. With ``observation="markov"`` their dead times may differ only
         if ``markov_window_s`` fixes the observation's size.
-    action_type, gains, control_interval_s, noise_std_c, seed, observation, markov_window_s
-        As :func:`evaluate_policy`; ``seed`` seeds every episode alike.
+    config, seed, **interface
+        As :func:`evaluate_policy`: one agent interface for every mode; ``seed`` seeds every
+        episode alike.
 
     Returns
     -------
@@ -133,9 +123,8 @@ def evaluate_policy_many(
         raise ValueError("modes must hold at least one mode or Scenario")
     if not callable(policy):
         raise ValueError(f"policy must be callable (observations -> actions), got {policy!r}")
-    envs = [ThermalFOPDTVectorEnv(1, mode=mode, action_type=action_type, gains=gains,
-                                  control_interval_s=control_interval_s, noise_std_c=noise_std_c,
-                                  observation=observation, markov_window_s=markov_window_s) for mode in modes]
+    config = as_env_config(config, **interface)
+    envs = [ThermalFOPDTVectorEnv(1, mode=mode, config=config) for mode in modes]
     sizes = sorted({env.single_observation_space.shape[0] for env in envs})
     if len(sizes) > 1:
         raise ValueError(f"the modes' Markov observations have sizes {sizes} (their dead times differ): "

@@ -6,8 +6,9 @@ the loop that ``evaluate_batch`` runs), so a step of all N envs is one call into
 instead of N Python ``step`` calls. It gives the same observations, rewards and infos as N
 single envs in a ``SyncVectorEnv`` seeded alike (``tests/test_vector_env.py``).
 
-* Arguments: the single env's (``mode``, ``action_type``, ``gains``, ``control_interval_s``,
-  ``noise_std_c``, ``observation``, ``markov_window_s``) for every env; ``randomize`` is not
+* Arguments: ``num_envs`` and the single env's, for every env: ``mode`` and the agent interface,
+  ``config=EnvConfig(...)`` or its fields as keywords (``action_type``, ``gains``,
+  ``control_interval_s``, ``noise_std_c``, ``observation``, ``markov_window_s``); ``randomize`` is not
   available (each env would need a plant of its own, and the lanes share one): use
   ``vectorization_mode="sync"``. ``thermal_env.evaluate_policy_many`` steps one vector env per
   scenario in lockstep, for a policy scored on many plants.
@@ -23,6 +24,7 @@ single envs in a ``SyncVectorEnv`` seeded alike (``tests/test_vector_env.py``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -31,8 +33,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .env import REWARD_SCALE, ThermalFOPDTEnv
+from .env_config import EnvConfig
 from .loop import ClosedLoops, metric_names
-from .spec import N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN
+from .spec import N_SAMPLES, U_MAX, U_MIN
 
 __all__ = ["ThermalFOPDTVectorEnv"]
 
@@ -41,11 +44,9 @@ class ThermalFOPDTVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
-    def __init__(self, num_envs: int = 1, mode="nominal", action_type: str = "gains", gains=None,
-                 control_interval_s: float = SAMPLE_TIME_S, noise_std_c: float = 0.0, observation: str = "default",
-                 markov_window_s: float | None = None, randomize: dict | None = None,
-                 max_episode_steps: int | None = None, render_mode: str | None = None
-                 ) -> None:
+    def __init__(self, num_envs: int = 1, mode="nominal", *, config: EnvConfig | Mapping[str, Any] | None = None,
+                 randomize: dict | None = None, max_episode_steps: int | None = None, render_mode: str | None = None,
+                 **interface: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         if randomize:
@@ -54,16 +55,16 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None in the native vector env, got {render_mode!r}")
         # One single env validates the arguments and defines the spaces and the observation.
-        self._template = t = ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains,
-                                             control_interval_s=control_interval_s, noise_std_c=noise_std_c,
-                                             observation=observation, markov_window_s=markov_window_s)
+        self._template = t = ThermalFOPDTEnv(mode=mode, config=config, **interface)
+        #: The agent interface of every env.
+        self.config = t.config
         self.num_envs = int(num_envs)
         self.single_observation_space, self.single_action_space = t.observation_space, t.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.max_episode_steps = max_episode_steps
         self.render_mode = None
-        self._heater = action_type == "heater"
+        self._heater = t.action_type == "heater"
         self._loops = ClosedLoops(self.num_envs, t.scenario, t.gains, source="heater" if self._heater else "phi",
                                   record=t.pipeline_length > 0)
         self._metric_names = metric_names(t.scenario)
