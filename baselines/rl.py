@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from thermal_env import VERSION, Scenario, evaluate_policy_many, simulate_policy
+from thermal_env import VERSION, EnvConfig, Scenario, evaluate_policy_many, simulate_policy
 from thermal_env.provenance import code_digest
 
 __all__ = ["AgentRecipe", "TrainedAgent", "AGENTS", "BUDGETS_EPISODES", "CURVE_EPISODES", "SEEDS", "DEFAULT_DIR",
@@ -71,10 +71,16 @@ class AgentRecipe:
     hyperparams: dict = field(default_factory=dict)  # the SB3 constructor's keyword arguments
     normalize: dict = field(default_factory=dict)  # VecNormalize's keyword arguments
 
-    def env_kwargs(self) -> dict:
+    @property
+    def env_config(self) -> EnvConfig:
+        """The agent interface of :attr:`env_id` (:data:`baselines.zoo.AGENT_ENVS`)."""
         from baselines.zoo import AGENT_ENVS
 
-        return dict(AGENT_ENVS[self.env_id])
+        return AGENT_ENVS[self.env_id]
+
+    def env_kwargs(self) -> dict:
+        """:attr:`env_config` as the JSON keywords that ``config.json`` records (``EnvConfig.as_kwargs()``)."""
+        return self.env_config.as_kwargs()
 
     def as_dict(self) -> dict:
         return {"name": self.name, "algo": self.algo, "env_id": self.env_id, "env_kwargs": self.env_kwargs(),
@@ -130,10 +136,8 @@ def tiny(name: str, seed: int = 0) -> AgentRecipe:
 
 def _episode_steps(env_id: str) -> int:
     from baselines.zoo import AGENT_ENVS
-    from thermal_env.spec import N_SAMPLES
 
-    samples = round(AGENT_ENVS[env_id]["control_interval_s"] / 0.1)
-    return -(-N_SAMPLES // samples)
+    return AGENT_ENVS[env_id].steps_per_episode
 
 
 @dataclass
@@ -224,7 +228,7 @@ def _make_venv(r: AgentRecipe):
     from baselines.sb3_vec_env import SB3VecEnv
 
     venv = SB3VecEnv(gym.make_vec("ThermalFOPDT-v0", num_envs=r.n_envs, vectorization_mode="vector_entry_point",
-                                  **r.env_kwargs()), seed=r.seed)
+                                  config=r.env_config), seed=r.seed)
     if r.normalize:
         venv = VecNormalize(venv, gamma=r.hyperparams.get("gamma", 0.99), **r.normalize)
     return venv
@@ -339,12 +343,6 @@ def load_or_train(r: AgentRecipe, budget_episodes: int, root: Path = DEFAULT_DIR
     return load(r, budget_episodes, root)
 
 
-def _env_kwargs(agent: TrainedAgent) -> dict:
-    kwargs = agent.recipe.env_kwargs()
-    kwargs["gains"] = np.array(kwargs["gains"]) if "gains" in kwargs else None
-    return kwargs
-
-
 def evaluate_agent_many(agent: TrainedAgent, modes) -> list[dict[str, float]]:
     """The deterministic agent's metrics on each mode or Scenario, all episodes in lockstep.
 
@@ -352,7 +350,7 @@ def evaluate_agent_many(agent: TrainedAgent, modes) -> list[dict[str, float]]:
     in another order than a single row, so a cost may differ from :func:`evaluate_agent`'s in the
     last bits (1e-10 relative, measured), never more than the float32 network itself resolves.
     """
-    return evaluate_policy_many(agent.act, modes, **_env_kwargs(agent))
+    return evaluate_policy_many(agent.act, modes, config=agent.recipe.env_config)
 
 
 def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dict[str, float]:
@@ -362,4 +360,4 @@ def evaluate_agent(agent: TrainedAgent, mode: str | Scenario = "nominal") -> dic
 
 def agent_trajectory(agent: TrainedAgent, mode: str | Scenario = "nominal"):
     """The agent's deterministic episode in ``mode`` as a :class:`thermal_env.Trajectory`."""
-    return simulate_policy(agent.act, mode, **_env_kwargs(agent))
+    return simulate_policy(agent.act, mode, config=agent.recipe.env_config)

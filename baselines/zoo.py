@@ -1,9 +1,10 @@
 """The RL agents' environments, registered as Gymnasium ids, so that RL Baselines3 Zoo trains them.
 
-Each id is ``ThermalFOPDT-v0`` with the keyword arguments of one agent (action type, the Markov
-observation, the 1 s control interval and, for the gains agents, the base gains and their
-authority). ``hyperparams/ppo.yml`` and ``hyperparams/sac.yml`` are keyed by these ids, in RL Zoo's
-format, so::
+Each id is ``ThermalFOPDT-v0`` with the agent interface of one agent, a
+:class:`thermal_env.EnvConfig` (action type, the Markov observation, the 1 s control interval
+and, for the gains agents, the base gains and their authority), registered as its keyword
+arguments (``EnvConfig.as_kwargs()``). ``hyperparams/ppo.yml`` and ``hyperparams/sac.yml`` are
+keyed by these ids, in RL Zoo's format, so::
 
     python -m rl_zoo3.train --algo ppo --env ThermalFOPDTHeater-v0 --gym-packages baselines.zoo \\
         --conf-file hyperparams/ppo.yml
@@ -25,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from baselines.tuning_rules import cohen_coon
-from thermal_env import GainSet
+from thermal_env import EnvConfig, GainSet
 from thermal_env.env import ThermalFOPDTEnv
 
 __all__ = ["AGENT_ENVS", "register_agent_envs", "residual_gains", "wide_gains"]
@@ -51,23 +52,24 @@ def wide_gains() -> np.ndarray:
     return np.array([centre[0], centre[1], centre[2], 0.0, 0.0, half[0], half[1], half[2]])
 
 
-def _common() -> dict:
-    return {"observation": "markov", "control_interval_s": CONTROL_INTERVAL_S, "markov_window_s": MARKOV_WINDOW_S}
+def _agent(action_type: str, gains: np.ndarray | None = None) -> EnvConfig:
+    return EnvConfig(action_type=action_type, gains=gains, control_interval_s=CONTROL_INTERVAL_S, observation="markov",
+                     markov_window_s=MARKOV_WINDOW_S)
 
 
-#: id -> the env keyword arguments of each agent.
-AGENT_ENVS: dict[str, dict] = {
-    "ThermalFOPDTHeater-v0": {"action_type": "heater", **_common()},
-    "ThermalFOPDTGainsResidual-v0": {"action_type": "gains", "gains": residual_gains().tolist(), **_common()},
-    "ThermalFOPDTGainsWide-v0": {"action_type": "gains", "gains": wide_gains().tolist(), **_common()},
+#: id -> the agent interface of each agent.
+AGENT_ENVS: dict[str, EnvConfig] = {
+    "ThermalFOPDTHeater-v0": _agent("heater"),
+    "ThermalFOPDTGainsResidual-v0": _agent("gains", residual_gains()),
+    "ThermalFOPDTGainsWide-v0": _agent("gains", wide_gains()),
 }
 
 
 def register_agent_envs() -> None:
     """Register :data:`AGENT_ENVS` (again, harmlessly, if they are registered)."""
-    for env_id, kwargs in AGENT_ENVS.items():
-        if env_id not in gym.registry:
-            gym.register(env_id, entry_point=ThermalFOPDTEnv, kwargs=kwargs, disable_env_checker=True)
+    for env_id, config in AGENT_ENVS.items():
+        if env_id not in gym.registry:  # as keywords: the spec stays JSON, and gym.make(env_id, noise_std_c=...) works
+            gym.register(env_id, entry_point=ThermalFOPDTEnv, kwargs=config.as_kwargs(), disable_env_checker=True)
 
 
 register_agent_envs()
