@@ -131,7 +131,9 @@ def why_not_cached(r: AgentRecipe, root: Path = DEFAULT_DIR) -> str:
         missing = [p.name for p in _agent_files(r, directory) if not p.is_file()]
         return f"files missing: {', '.join(missing)}" if missing else ""
     reasons = [f"{k} changed" for k in wanted if k != "provenance" and saved.get(k) != wanted[k]]
-    old, new = saved.get("provenance", {}), wanted["provenance"]
+    if "provenance" not in saved:
+        return "; ".join([*reasons, "its config.json predates the agent keys (no provenance)"])
+    old, new = saved["provenance"], wanted["provenance"]
     reasons += [f"code changed: {m}" for m, d in new["code"].items() if old.get("code", {}).get(m) != d]
     reasons += [f"{d} {old.get('libraries', {}).get(d, '?')} -> {v}" for d, v in new["libraries"].items()
                 if old.get("libraries", {}).get(d) != v]

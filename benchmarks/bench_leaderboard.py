@@ -3,7 +3,7 @@ numbers; asserts nothing.
 
 Run: ``python benchmarks/bench_leaderboard.py [--seeds 30,300,3000] [--jobs 2]``. For each
 number of seeds, a leaderboard of ``pso`` and ``random`` with a budget of 40 evaluations (no
-baselines, PPO or beta runs), in a fresh temporary directory:
+baselines, references, RL agents or beta runs), in a fresh temporary directory:
 
 * ``run``: every run computed and stored (``run_all`` on ``--jobs`` processes);
 * ``load``: the same leaderboard again, every run served from the store;
@@ -27,7 +27,8 @@ from leaderboard.store import RunStore
 
 def measure(seeds: int, jobs: int, root: Path) -> dict[str, float]:
     specs = build_specs(seeds=list(range(seeds)), budget=40, optimizer_names=["pso", "random"],
-                        include_baselines=False, include_ppo=False, include_beta=False)
+                        include_baselines=False, include_rl=False, include_beta=False,
+                        include_references=False)
     store = RunStore(root / "store")
     start = time.perf_counter()
     run_all(specs, store, jobs=jobs, progress=False)

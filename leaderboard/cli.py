@@ -96,11 +96,20 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     recipes = [rl.tiny(a, s) if args.tiny else rl.recipe(a, s) for a in agents for s in _seed_list(args.seeds)]
     root = Path(args.out)
-    todo = [r for r in recipes if args.retrain or not rl.is_cached(r, root)]
+    why = ["--retrain" if args.retrain else rl.why_not_cached(r, root) for r in recipes]
+    todo = [r for r, reason in zip(recipes, why, strict=True) if reason]
+    reused = [r for r, reason in zip(recipes, why, strict=True) if not reason]
+    if reused:
+        print(f"reusing {len(reused)} saved agents in {root}: " + ", ".join(f"{r.name} seed {r.seed}" for r in reused),
+              file=sys.stderr)
+    for r, reason in zip(recipes, why, strict=True):
+        if reason:
+            print(f"{'would train' if args.dry_run else 'training'} {r.name} seed {r.seed}: {reason}", file=sys.stderr)
+    if args.dry_run:
+        return 0
     start = time.perf_counter()
     if todo:
-        print(f"training {len(todo)} agents ({len(recipes) - len(todo)} saved already), {args.jobs} at a time",
-              file=sys.stderr)
+        print(f"training {len(todo)} agents, {args.jobs} at a time", file=sys.stderr)
         try:
             rl.train_many(todo, root, jobs=args.jobs)
         except KeyboardInterrupt:
@@ -113,16 +122,17 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
         info = json.loads((rl.agent_dir(r, root) / "training.json").read_text())
         # the curve holds each snapshot's nominal cost (a reloaded snapshot gives the same bits: tests/test_rl.py)
         costs = {int(e): c for e, c in info["curve"] if int(e) in rl.snapshot_budgets(r)}
-        report[f"{r.name} seed {r.seed}"] = {"train_seconds": info["train_seconds"],
+        report[f"{r.name} seed {r.seed}"] = {"trained_now": any(r is t for t in todo), "train_seconds": info["train_seconds"],
                                             "env_steps_per_s": info["env_steps_per_s"], "nominal_cost": costs}
     if args.json:
         print(json.dumps(_json_safe(report), indent=2))
     else:
         for name, entry in report.items():
             costs = ", ".join(f"{b} episodes: {c:,.0f}" for b, c in entry["nominal_cost"].items())
-            print(f"{name}: {entry['train_seconds']:.0f} s, {entry['env_steps_per_s']:,.0f} env steps/s; "
+            how = "trained now" if entry["trained_now"] else "saved, trained earlier"
+            print(f"{name} ({how}): {entry['train_seconds']:.0f} s, {entry['env_steps_per_s']:,.0f} env steps/s; "
                   f"nominal cost {costs}")
-    print(f"{len(todo)} trained in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    print(f"{len(todo)} trained in {time.perf_counter() - start:.0f} s, {len(reused)} reused", file=sys.stderr)
     return 0
 
 
@@ -306,6 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", default=str(Path("results") / "rl"), help="agent directory (default: results/rl)")
     tr.add_argument("--retrain", action="store_true", help="train even if the agent is saved for this recipe and code")
     tr.add_argument("--json", action="store_true", help="print JSON instead of lines")
+    tr.add_argument("--dry-run", action="store_true", help="say which agents would be reused or trained, and why; train nothing")
     tr.set_defaults(func=cmd_train_rl)
 
     tu = sub.add_parser("tune", help="one optimiser run on the benchmark objective; prints the gains and metrics")

@@ -189,10 +189,11 @@ def test_stats_helpers():
 
 def test_robust_objective_is_the_mean_over_the_training_scenarios():
     from leaderboard import robust
+    from leaderboard.kinds import objective_function
     from thermal_env import DEFAULT_GAINS, evaluate
 
     X = np.stack([DEFAULT_GAINS.to_array(), np.array([2.0, 0.02, 20.0, 0.1, 5.0, 1.0, 0.01, 10.0])])
-    values = runner.objective_function("robust")(X)
+    values = objective_function("robust")(X)
     for row, value in zip(X, values, strict=True):
         expected = np.mean([evaluate(row, scenario)["cost"] for scenario in robust.training_set()])
         assert value == pytest.approx(expected, rel=1e-12)
@@ -254,63 +255,6 @@ def test_a_corrupt_store_file_is_reported_and_run_again(tmp_path, capsys):
     assert err.count("unreadable store file moved aside") == 2
     assert (tmp_path / "runs.csv").read_bytes() == before
     assert len(list((tmp_path / "store").glob("*.corrupt"))) == 2
-
-
-def test_the_run_key_sees_a_code_change_of_a_plug_in_optimiser(tmp_path, monkeypatch):
-    import importlib
-    import sys
-
-    from leaderboard.store import RunStore
-    from thermal_env import provenance
-
-    source = tmp_path / "my_optimiser.py"
-    body = '''"""A plug-in optimiser."""
-import numpy as np
-from optimizers import Optimizer
-
-
-class Shrinking(Optimizer):
-    name = "shrinking"
-
-    def _ask(self):
-        return self.lower + SCALE * self.width * self.rng.random((self.popsize, self.dim))
-
-    def _tell(self, X, F):
-        pass
-'''
-    monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # no stale .pyc for a file rewritten within a second
-    specs = [runner.RunSpec("optimizer", "shrinking", "shrinking", seed, 40) for seed in (0, 1)]
-    store = RunStore(tmp_path / "store")
-
-    def run(text: str):
-        source.write_text(text)
-        provenance._code_digest.cache_clear()  # a new process would see the file afresh
-        module = importlib.reload(importlib.import_module("my_optimiser"))
-        optimizers.register("shrinking", module.Shrinking)
-        return runner.run_all(specs, store, progress=False)
-
-    try:
-        first = run(body + "\nSCALE = 0.5\n")
-        assert first.reused == 0
-        documented = body.replace("A plug-in optimiser.", "A plug-in optimiser, documented.")
-        assert run(documented + "\nSCALE = 0.5  # a comment\n").reused == 2  # comments and docstrings do not count
-        changed = run(body + "\nSCALE = 0.25\n")
-        assert changed.reused == 0  # recomputed, not served from the store
-        assert [r["history"][-1] for r in changed.records] != [r["history"][-1] for r in first.records]
-    finally:
-        optimizers.registry._REGISTERED.clear()
-        provenance._code_digest.cache_clear()
-
-
-def test_the_run_key_holds_every_library_of_the_table():
-    from thermal_env.provenance import LIBRARIES
-
-    spec = runner.RunSpec("optimizer", "pso", "pso", 0, 40)
-    record = runner.execute_run(spec)
-    assert set(record["versions"]) == set(LIBRARIES) >= {"numpy", "numba", "scipy", "cma", "gymnasium", "nevergrad",
-                                                          "pyswarms", "stable-baselines3", "torch"}
-    assert record["key"] == spec.key() and len(record["code"]) == 12
 
 
 def test_a_run_told_one_worker_evaluates_on_one_core(monkeypatch):

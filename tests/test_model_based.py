@@ -101,10 +101,10 @@ def test_a_reference_run_records_every_mode_the_robust_scores_and_its_responses(
     monkeypatch.setattr(robust, "training_set", lambda: small[:1])
     monkeypatch.setattr(robust, "test_set", lambda: small)
     record = runner.execute_run(runner.RunSpec("reference", "smith_predictor", "smith_predictor", robust_scores=True))
-    assert record["status"] == "ok", record["error"]
+    assert record.ok, record.error
     policy, interval = reference_policy("smith_predictor")
-    assert record["metrics"]["composite"] == evaluate_policy(policy, "composite", action_type="heater",
-                                                             control_interval_s=interval)
-    assert set(record["metrics"]) == set(MODES) and len(record["robust"]["test_costs"]) == 2
-    assert record["robust"]["test_worst"] == max(record["robust"]["test_costs"])
-    assert len(record["trajectories"]["nominal"]["y"]) == 10_000
+    assert record.metrics["composite"] == evaluate_policy(policy, "composite", action_type="heater",
+                                                          control_interval_s=interval)
+    assert set(record.metrics) == set(MODES) and len(record.robust["test_costs"]) == 2
+    assert record.robust["test_worst"] == max(record.robust["test_costs"])
+    assert len(record.trajectories["nominal"]["y"]) == 10_000

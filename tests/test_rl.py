@@ -70,14 +70,19 @@ def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
         rl.load(recipe, 600, root)
 
 
-def test_the_recipe_key_holds_the_code_and_a_changed_recipe_is_not_cached(trained):
-    from thermal_env.provenance import code_digest
+def test_the_agent_key_holds_the_training_code_libraries_and_env_and_a_changed_recipe_is_not_cached(trained):
+    from thermal_env.fingerprint import behaviour_fingerprint
+    from thermal_env.provenance import library_versions, module_digests
 
     recipe, root, _ = trained
-    assert recipe.as_dict()["code"] == code_digest("thermal_env", "baselines.rl", "baselines.zoo", "baselines.sb3_vec_env")
+    provenance = recipe.as_dict()["provenance"]
+    assert provenance["code"] == module_digests(["baselines.rl", "baselines.sb3_vec_env"])
+    assert provenance["libraries"] == library_versions(["stable-baselines3", "torch", "gymnasium", "numpy"])
+    assert provenance["env_fingerprint"] == behaviour_fingerprint(recipe.n_envs, recipe.env_kwargs())
+    assert rl.why_not_cached(recipe, root) == ""
     changed = rl.tiny("ppo_heater")
     changed.hyperparams["learning_rate"] = 5e-4  # the YAML has 1e-3
-    assert not rl.is_cached(changed, root)
+    assert not rl.is_cached(changed, root) and rl.why_not_cached(changed, root) == "hyperparams changed"
 
 
 def test_an_interrupted_training_leaves_nothing(tmp_path, monkeypatch):
@@ -102,16 +107,17 @@ def test_sac_trains_on_the_vector_env(tmp_path):
 
 def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(trained):
     from leaderboard import runner
+    from leaderboard.kinds import RESPONSE_MODES
 
     recipe, root, _ = trained
     spec = runner.RunSpec("rl", "ppo_heater", "ppo_heater@8", 0, 8, options=(("tiny", True),))
     record = runner.execute_run(spec, rl_dir=str(root))
-    assert record["status"] == "ok", record["error"]
-    assert set(record["metrics"]) == set(MODES) and set(record["trajectories"]) == set(runner.RESPONSE_MODES)
+    assert record.ok, record.error
+    assert set(record.metrics) == set(MODES) and set(record.trajectories) == set(RESPONSE_MODES)
     agent = rl.load(recipe, 8, root)
-    assert record["metrics"]["drift"] == rl.evaluate_agent(agent, "drift")
-    assert record["metrics"]["nominal"]["cost"] == rl.evaluate_agent(agent, "nominal")["cost"]
-    assert record["info"]["curve"] == [[0, record["info"]["curve"][0][1]], [8, record["metrics"]["nominal"]["cost"]]]
+    assert record.metrics["drift"] == rl.evaluate_agent(agent, "drift")
+    assert record.metrics["nominal"]["cost"] == rl.evaluate_agent(agent, "nominal")["cost"]
+    assert record.info["curve"] == [[0, record.info["curve"][0][1]], [8, record.metrics["nominal"]["cost"]]]
 
 
 def test_train_rl_command(trained, capsys):
