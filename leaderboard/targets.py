@@ -35,8 +35,9 @@ def objective_costs(runs: pd.DataFrame, objective: str) -> pd.DataFrame:
     """The cost of every successful gain-set run on ``objective``: a mode's cost, or ``robust``'s
     training mean (``robust_train_mean``).
 
-    One row per run (``config_hash``) of an optimiser or a baseline, with its controller, track,
-    the objective it was tuned on, seed and budget. PPO rows are left out: a PPO agent is not a gain set.
+    One row per run (``config_hash``) of a gain-set kind (``RunKind.gain_set``: optimisers and
+    baselines), with its controller, track, the objective it was tuned on, seed and budget. Policies
+    (the references, the RL agents) are left out: they are not gain sets.
     """
     gain_sets = runs[(runs["status"] == "ok") & runs["kind"].isin(gain_set_kinds())]
     if objective in MODES:
