@@ -105,6 +105,9 @@ class Optimizer:
     #: The distributions the algorithm wraps, whose versions shape its results (numpy, which
     #: every optimiser uses, is not listed): the leaderboard's run key covers their versions.
     libraries: tuple[str, ...] = ()
+    #: Seconds the algorithm itself spends per evaluation, beside the objective (measured; 0 for
+    #: the vectorised swarms): a scheduler's estimate of a run's length reads it.
+    overhead_per_evaluation_s: float = 0.0
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
         self.lower, self.upper = as_bounds(bounds)

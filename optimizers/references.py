@@ -57,6 +57,7 @@ class CMAES(Optimizer):
 
     name = "cmaes"
     libraries = ("cma",)
+    overhead_per_evaluation_s = 1e-4  # measured on a trivial objective
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30, sigma0: float = 0.3,
                  restarts: str | None = None) -> None:
@@ -108,6 +109,7 @@ class DifferentialEvolution(CallbackDriven):
 
     name = "de"
     libraries = ("scipy",)
+    overhead_per_evaluation_s = 2e-5  # measured on a trivial objective
 
     def _run(self, objective) -> None:
         from scipy.optimize import differential_evolution
@@ -132,6 +134,7 @@ class PySwarmsGlobalBest(CallbackDriven):
 
     name = "pyswarms"
     libraries = ("pyswarms",)
+    overhead_per_evaluation_s = 6e-5  # measured on a trivial objective
 
     def _run(self, objective) -> None:
         init = self.uniform(self.popsize)
@@ -158,6 +161,7 @@ class NGOpt(Optimizer):
 
     name = "ngopt"
     libraries = ("nevergrad",)
+    overhead_per_evaluation_s = 1.2e-3  # measured on a trivial objective
 
     def __init__(self, bounds, *, seed=None, popsize: int = 20, max_iter: int = 30) -> None:
         super().__init__(bounds, seed=seed, popsize=popsize, max_iter=max_iter)

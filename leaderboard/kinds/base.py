@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-__all__ = ["RunKind", "RunContext", "PROJECT_PACKAGES", "RESPONSE_MODES", "EPISODE_S", "robust_episodes"]
+__all__ = ["RunKind", "RunContext", "PROJECT_PACKAGES", "RESPONSE_MODES", "EPISODE_S", "MARGINS_S", "robust_episodes"]
 
 #: The packages whose modules a run's key digests (a plug-in optimiser's package is added).
 PROJECT_PACKAGES = ("thermal_env", "optimizers", "baselines", "leaderboard")
@@ -19,6 +19,11 @@ RESPONSE_MODES = ("nominal", "disturbance", "composite")
 #: Seconds of one closed-loop episode of the compiled kernel on one core (bench_evaluate.py: about
 #: 10 000 episodes/s), the unit of the progress display's weights.
 EPISODE_S = 1e-4
+
+
+#: Seconds to compute a gain set's stability margins (about 0.5 s measured: root finding on the
+#: exact loop response), for the progress display.
+MARGINS_S = 0.5
 
 
 def robust_episodes() -> int:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from thermal_env.evaluate import evaluate
 from thermal_env.spec import MODES
 
-from .base import EPISODE_S, RunContext, RunKind, robust_episodes
+from .base import EPISODE_S, MARGINS_S, RunContext, RunKind, robust_episodes
 
 __all__ = ["BaselineKind"]
 
@@ -36,4 +36,4 @@ class BaselineKind(RunKind):
         return (type(self).__module__, self.rule(spec).__module__, "leaderboard.kinds.analysis", *robust)
 
     def expected_cost(self, spec, context: RunContext) -> float:
-        return (len(MODES) + (robust_episodes() if spec.robust_scores else 0)) * EPISODE_S
+        return (len(MODES) + (robust_episodes() if spec.robust_scores else 0)) * EPISODE_S + MARGINS_S

@@ -8,7 +8,7 @@ from thermal_env.evaluate import evaluate, evaluate_batch
 from thermal_env.gains import GainSet
 from thermal_env.spec import MODES
 
-from .base import EPISODE_S, RunContext, RunKind, robust_episodes
+from .base import EPISODE_S, MARGINS_S, RunContext, RunKind, robust_episodes
 
 __all__ = ["OptimizerKind", "OBJECTIVES", "objective_scenarios", "objective_function"]
 
@@ -82,10 +82,11 @@ class OptimizerKind(RunKind):
         return tuple(dict.fromkeys((*self.libraries, *extra, *self.optimizer_class(spec).libraries)))
 
     def expected_cost(self, spec, context: RunContext) -> float:
-        episodes = spec.budget * len(objective_scenarios(spec.objective)) + len(MODES)
-        if spec.track in _ANALYSED_TRACKS and spec.robust_scores:
-            episodes += robust_episodes()
-        return episodes * EPISODE_S
+        evaluations = spec.budget * len(objective_scenarios(spec.objective))
+        seconds = (evaluations + len(MODES)) * EPISODE_S + spec.budget * self.optimizer_class(spec).overhead_per_evaluation_s
+        if spec.track in _ANALYSED_TRACKS:
+            seconds += MARGINS_S + (robust_episodes() * EPISODE_S if spec.robust_scores else 0.0)
+        return seconds
 
 
 def _json_ready(value):

@@ -10,9 +10,9 @@ from .policy import policy_episodes
 
 __all__ = ["ReferenceKind"]
 
-#: Seconds of one Python-level episode of a reference policy (measured: about 0.1 s for the
+#: Seconds of one Python-level episode of a reference policy (measured: about 0.17 s for the
 #: Smith predictor at 0.1 s and for the MPC at 1 s), for the progress display.
-_EPISODE_S = 0.1
+_EPISODE_S = 0.17
 
 
 class ReferenceKind(RunKind):
