@@ -1,0 +1,47 @@
+"""Session fixtures: the compiled kernels warmed up once.
+
+The numba kernels compile on their first call (about a minute on a cold cache, well under a second
+from numba's on-disk cache). ``compiled_kernels`` makes every entry point of the closed loop compile
+(or load) at the start of the session, so that time is the session's, not the first test's.
+"""
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Call each compiled entry point once with the argument types the package passes.
+
+    * ``evaluate_batch`` of 16, 8, 4 and 1 gain sets: the lane kernels of ``thermal_env.lanes``
+      (compiled through ``run_batch`` with the SLP vectoriser, as the package does) and the
+      one-by-one loop; the fuzzy table (``fuzzy._parts_many``) on the way;
+    * ``ClosedLoop`` (``simulate``, and with measurement noise): ``kernel.init_state``,
+      ``kernel.advance``, ``kernel.finalise``;
+    * ``ClosedLoops`` with each action source, with and without noise: the four lane steps of the
+      native vector env (``kernel.advance_lanes``) and ``kernel.observe_lanes``;
+    * ``FuzzyPIDPolicy`` (``policy._phi``) and ``fuzzy.lookup`` called from Python.
+    """
+    from thermal_env import DEFAULT_GAINS, FuzzyPIDPolicy, evaluate_batch, simulate
+    from thermal_env.fuzzy import fuzzy_table, lookup
+    from thermal_env.loop import ClosedLoop, ClosedLoops
+    from thermal_env.spec import N_SAMPLES
+
+    gains = DEFAULT_GAINS.to_array()
+    for n in (16, 8, 4, 1):
+        evaluate_batch(np.tile(gains, (n, 1)), workers=1)
+    simulate(gains)
+    loop = ClosedLoop("nominal", gains)
+    loop.reset(noise_c=np.zeros(N_SAMPLES))
+    loop.advance(10)
+    loop.metrics()
+    low, high = np.full(5, -np.inf), np.full(5, np.inf)
+    for source, action_size in (("phi", 3), ("heater", 1)):
+        loops = ClosedLoops(4, "nominal", gains, source=source)
+        for noise in (None, np.zeros((4, N_SAMPLES))):
+            loops.reset(noise)
+            loops.advance(10, np.zeros((4, action_size)))
+            loops.observations(low, high)
+        loops.metrics()
+    FuzzyPIDPolicy(gains)(np.zeros(5, dtype=np.float32))
+    lookup(fuzzy_table(), 0.0, 0.0)
