@@ -19,6 +19,8 @@ from leaderboard.runner import run_all
 from leaderboard.store import RunStore
 from leaderboard.tables import runs_table
 
+pytestmark = pytest.mark.slow  # each runs a leaderboard in processes of its own and kills one of them
+
 COMMON = ["--no-rl", "--no-baselines", "--no-beta", "--long-budget", "0", "--best-known-budget", "0",
           "--robust-seeds", "0", "--no-references", "--quiet"]
 #: Local faults: 24 runs of about 50 ms, long enough to kill a worker and press Ctrl-C mid-run.

@@ -56,6 +56,7 @@ def test_the_gains_agents_reach_the_search_box_and_cohen_coon():
     np.testing.assert_allclose(residual[5:], 0.5 * residual[:3])
 
 
+@pytest.mark.slow
 def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
     recipe, root, info = trained
     assert rl.is_cached(recipe, root)
@@ -70,6 +71,7 @@ def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
         rl.load(recipe, 600, root)
 
 
+@pytest.mark.slow
 def test_the_recipe_key_holds_the_code_and_a_changed_recipe_is_not_cached(trained):
     from thermal_env.provenance import code_digest
 
@@ -93,6 +95,7 @@ def test_an_interrupted_training_leaves_nothing(tmp_path, monkeypatch):
     assert list((tmp_path / "ppo_heater").iterdir()) == []
 
 
+@pytest.mark.slow
 def test_sac_trains_on_the_vector_env(tmp_path):
     recipe = rl.tiny("sac_gains_wide")
     info = rl.train(recipe, tmp_path)
@@ -100,6 +103,7 @@ def test_sac_trains_on_the_vector_env(tmp_path):
     assert rl.evaluate_agent(agent)["cost"] == info["curve"][-1][1]
 
 
+@pytest.mark.slow
 def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(trained):
     from leaderboard import runner
 
@@ -114,6 +118,7 @@ def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(tra
     assert record["info"]["curve"] == [[0, record["info"]["curve"][0][1]], [8, record["metrics"]["nominal"]["cost"]]]
 
 
+@pytest.mark.slow
 def test_train_rl_command(trained, capsys):
     from leaderboard.cli import main
 

@@ -54,6 +54,7 @@ def test_bad_arguments_name_the_parameter():
         env.step(np.array([[0.0], [np.nan]]))
 
 
+@pytest.mark.slow
 def test_the_sb3_adapter_steps_as_sb3s_dummy_vec_env_and_trains():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
