@@ -10,7 +10,7 @@ from scipy.optimize import Bounds
 import optimizers
 from optimizers import registry
 
-from .functions import BOX_8D, rosenbrock, sphere
+from ..functions import BOX_8D, rosenbrock, sphere
 
 NAMES = optimizers.available()
 
@@ -154,7 +154,7 @@ def test_entry_point_that_is_not_an_optimizer(monkeypatch):
 
 
 def test_register_in_process():
-    from .plugin_example import CentreThenRandom
+    from ..plugin_example import CentreThenRandom
 
     optimizers.register("centre", CentreThenRandom)
     try:

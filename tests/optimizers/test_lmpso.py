@@ -5,7 +5,7 @@ import pytest
 
 from optimizers.lmpso import LMPSO, reflect
 
-from .functions import BOX_8D, flat, sphere
+from ..functions import BOX_8D, flat, sphere
 
 
 def test_elite_pool_is_ten_percent_at_least_one():

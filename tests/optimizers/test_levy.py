@@ -54,7 +54,7 @@ def test_stable_steps_are_the_stable_law_and_differ_from_mantegna_in_the_body():
 def test_lmpso_steps_option():
     import optimizers
 
-    from .functions import BOX_8D
+    from ..functions import BOX_8D
 
     with pytest.raises(ValueError, match="steps must be one of"):
         optimizers.get("lmpso")(BOX_8D, steps="gauss")

@@ -12,7 +12,7 @@ from leaderboard import runner, stats, tables, targets
 from leaderboard.cli import main
 from thermal_env import GAIN_NAMES, METRIC_NAMES, MODES
 
-from .plugin_example import CentreThenRandom
+from ..plugin_example import CentreThenRandom
 
 TINY = ["--seeds", "2", "--budget", "40", "--optimizers", "pso,lmpso", "--quiet"]
 #: Leaves out the long-budget ranking, the best-known searches, the robust track and the references.

@@ -144,7 +144,7 @@ def test_unknown_mode_is_rejected():
         evaluate_batch([DEFAULT_GAINS.to_array()], 3)
 
 
-PINNED = json.loads((Path(__file__).parent / "data" / "pinned_metrics.json").read_text())
+PINNED = json.loads((Path(__file__).parents[1] / "data" / "pinned_metrics.json").read_text())
 
 
 @pytest.mark.parametrize("mode", MODES)

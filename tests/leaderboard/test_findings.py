@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-ROOT = Path(__file__).parents[1]
+ROOT = Path(__file__).parents[2]
 #: Numbers of the set-up and of the paper that the findings quote (not results).
 CONSTANTS = {
     "0.65", "2.0", "1.5", "1.0", "1", "20", "30", "32", "95", "600",  # settings, seeds, budget, family, CI level

@@ -5,7 +5,7 @@ import pytest
 
 import optimizers
 
-from .functions import BOX_8D, flat, sphere
+from ..functions import BOX_8D, flat, sphere
 
 
 def test_random_search_is_uniform():

@@ -11,9 +11,9 @@ import pytest
 
 import optimizers
 
-from .regression_cases import library_versions, regression_run
+from ..regression_cases import library_versions, regression_run
 
-RECORD = json.loads((Path(__file__).parent / "data" / "optimizer_regression.json").read_text())
+RECORD = json.loads((Path(__file__).parents[1] / "data" / "optimizer_regression.json").read_text())
 
 
 @pytest.mark.parametrize("name", sorted(RECORD))

@@ -8,7 +8,7 @@ import pytest
 
 import optimizers
 
-from .functions import BOX_8D, rosenbrock, sphere
+from ..functions import BOX_8D, rosenbrock, sphere
 
 # name: (sphere tolerance with 2 000 evaluations, Rosenbrock tolerance with 4 000)
 TOLERANCES = {

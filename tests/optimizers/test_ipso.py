@@ -5,7 +5,7 @@ import pytest
 from optimizers.ipso import IPSO
 from optimizers.swarm import linear_inertia
 
-from .functions import BOX_8D, sphere
+from ..functions import BOX_8D, sphere
 
 
 def test_inertia_runs_from_0_9_to_0_4():

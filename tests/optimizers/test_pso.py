@@ -4,7 +4,7 @@ import numpy as np
 
 from optimizers.pso import PSO, ConstrictionPSO
 
-from .functions import BOX_8D, sphere
+from ..functions import BOX_8D, sphere
 
 
 def test_constriction_coefficients():

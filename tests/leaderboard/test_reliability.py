@@ -97,7 +97,7 @@ def dask_cluster(tmp_path):
     pytest.importorskip("distributed")
     scheduler_file = tmp_path / "scheduler.json"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": tmp_path,
-             "env": {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}}
+             "env": {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])}}
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(scheduler_file)], **quiet)
     nanny = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
