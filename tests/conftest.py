@@ -1,4 +1,5 @@
-"""Session fixtures: the compiled kernels warmed up once.
+"""Session fixtures: the compiled kernels warmed up once, one tiny leaderboard for the tests that read it,
+and one tiny trained RL agent.
 
 The numba kernels compile on their first call (about a minute on a cold cache, well under a second
 from numba's on-disk cache). ``compiled_kernels`` makes every entry point of the closed loop compile
@@ -7,6 +8,8 @@ from numba's on-disk cache). ``compiled_kernels`` makes every entry point of the
 
 import numpy as np
 import pytest
+
+from .leaderboard.options import TINY, TINY_LONG
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -45,3 +48,33 @@ def compiled_kernels():
         loops.metrics()
     FuzzyPIDPolicy(gains)(np.zeros(5, dtype=np.float32))
     lookup(fuzzy_table(), 0.0, 0.0)
+
+
+@pytest.fixture(scope="session")
+def tiny_leaderboard(tmp_path_factory):
+    """``thermal-bench leaderboard`` at a tiny size (``TINY`` and ``TINY_LONG``, one job), built once for
+    the session: the directory it wrote. Read it, do not write into it.
+
+    Every track but RL (``--no-rl``: a leaderboard's RL run is tested with a tiny agent in
+    tests/baselines/test_rl.py) and the references (``--no-references``, see ``TINY_LONG``).
+    """
+    from leaderboard.cli import main
+
+    out = tmp_path_factory.mktemp("tiny") / "lb"
+    assert main(["leaderboard", "--out", str(out), *TINY, *TINY_LONG, "--no-rl", "--jobs", "1"]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory):
+    """A tiny PPO heater agent (4 envs, 8 episodes), trained once for the session: ``(recipe, root, info)``.
+
+    Used by tests/baselines/test_rl.py and by the recipe-key test of tests/leaderboard/test_keys.py.
+    """
+    pytest.importorskip("stable_baselines3")
+    from baselines import rl
+
+    root = tmp_path_factory.mktemp("rl")
+    recipe = rl.tiny("ppo_heater")
+    info = rl.train(recipe, root)
+    return recipe, root, info

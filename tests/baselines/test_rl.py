@@ -14,15 +14,6 @@ from baselines import rl  # noqa: E402
 from thermal_env import MODES  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A tiny PPO heater agent (4 envs, 8 episodes), trained once for the module."""
-    root = tmp_path_factory.mktemp("rl")
-    recipe = rl.tiny("ppo_heater")
-    info = rl.train(recipe, root)
-    return recipe, root, info
-
-
 def test_recipes_come_from_the_yaml_files():
     for name, (algo, env_id) in rl.AGENTS.items():
         r = rl.recipe(name)
@@ -69,17 +60,6 @@ def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
     np.testing.assert_allclose(many, [rl.evaluate_agent(agent, mode)["cost"] for mode in MODES], rtol=1e-6)
     with pytest.raises(ValueError, match="no snapshot at 600 episodes"):
         rl.load(recipe, 600, root)
-
-
-@pytest.mark.slow
-def test_the_recipe_key_holds_the_code_and_a_changed_recipe_is_not_cached(trained):
-    from thermal_env.provenance import code_digest
-
-    recipe, root, _ = trained
-    assert recipe.as_dict()["code"] == code_digest("thermal_env", "baselines.rl", "baselines.zoo", "baselines.sb3_vec_env")
-    changed = rl.tiny("ppo_heater")
-    changed.hyperparams["learning_rate"] = 5e-4  # the YAML has 1e-3
-    assert not rl.is_cached(changed, root)
 
 
 def test_an_interrupted_training_leaves_nothing(tmp_path, monkeypatch):
