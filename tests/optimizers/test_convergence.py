@@ -9,6 +9,7 @@ import pytest
 import optimizers
 
 from ..functions import BOX_8D, rosenbrock, sphere
+from .params import every_optimiser
 
 # name: (sphere tolerance with 2 000 evaluations, Rosenbrock tolerance with 4 000)
 TOLERANCES = {
@@ -24,7 +25,7 @@ TOLERANCES = {
 }
 
 
-@pytest.mark.parametrize("name", optimizers.available())
+@pytest.mark.parametrize("name", every_optimiser(optimizers.available()))
 def test_convergence(name):
     sphere_tol, rosen_tol = TOLERANCES[name]
     assert optimizers.get(name)(BOX_8D, seed=0).minimize(sphere, 2000).fun < sphere_tol

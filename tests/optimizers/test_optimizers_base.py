@@ -11,11 +11,12 @@ import optimizers
 from optimizers import registry
 
 from ..functions import BOX_8D, rosenbrock, sphere
+from .params import every_optimiser
 
 NAMES = optimizers.available()
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", every_optimiser(NAMES))
 @pytest.mark.parametrize("budget", [600, 613, 1000])
 def test_budget_is_exact(name, budget):
     result = optimizers.get(name)(BOX_8D, seed=0).minimize(sphere, budget)
@@ -25,7 +26,7 @@ def test_budget_is_exact(name, budget):
     assert np.all(np.diff(result.history) <= 0)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", every_optimiser(NAMES))
 def test_same_seed_gives_identical_runs_and_leaves_global_state_alone(name):
     np.random.seed(123)
     before = np.random.get_state()[1].copy()
@@ -38,7 +39,7 @@ def test_same_seed_gives_identical_runs_and_leaves_global_state_alone(name):
     assert not np.array_equal(a.history, c.history)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", every_optimiser(NAMES))
 def test_every_point_stays_in_the_box(name):
     lower, upper = np.zeros(8), np.array([5, 0.1, 50, 0.3, 10, 5, 0.1, 50.0])
     asked = []
@@ -52,7 +53,7 @@ def test_every_point_stays_in_the_box(name):
     assert np.all(X >= lower) and np.all(X <= upper)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", every_optimiser(NAMES))
 def test_minimize_equals_hand_driven_ask_tell(name):
     auto = optimizers.get(name)(BOX_8D, seed=3).minimize(rosenbrock, 600)
     opt = optimizers.get(name)(BOX_8D, seed=3, max_iter=30)
@@ -181,7 +182,7 @@ def test_no_warnings_on_a_normal_run():
             optimizers.get(name)(BOX_8D, seed=0).minimize(sphere, 600)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", every_optimiser(NAMES))
 def test_minimize_leaves_max_iter_alone_and_reports_success(name):
     opt = optimizers.get(name)(BOX_8D, seed=0, max_iter=7)
     result = opt.minimize(sphere, 600)  # ngopt needs 600 here (docs/optimizers.md)

@@ -12,11 +12,12 @@ import pytest
 import optimizers
 
 from ..regression_cases import library_versions, regression_run
+from .params import every_optimiser
 
 RECORD = json.loads((Path(__file__).parents[1] / "data" / "optimizer_regression.json").read_text())
 
 
-@pytest.mark.parametrize("name", sorted(RECORD))
+@pytest.mark.parametrize("name", every_optimiser(sorted(RECORD)))
 def test_recorded_best_value(name):
     if name not in optimizers.available():
         pytest.skip(f"{name} is not installed here")

@@ -84,6 +84,7 @@ def _skfuzzy_systems():
     return systems
 
 
+@pytest.mark.slow  # scikit-fuzzy on SPEC's 601-point grid: about 7 s
 def test_against_scikit_fuzzy():
     # At the 49 set centres exactly one rule fires, fully: F there is that rule's consequent, so
     # these points test every entry of the three tables. Points on the kink lines (half units),
