@@ -14,15 +14,6 @@ from baselines import rl  # noqa: E402
 from thermal_env import MODES  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A tiny PPO heater agent (4 envs, 8 episodes), trained once for the module."""
-    root = tmp_path_factory.mktemp("rl")
-    recipe = rl.tiny("ppo_heater")
-    info = rl.train(recipe, root)
-    return recipe, root, info
-
-
 def test_recipes_come_from_the_yaml_files():
     for name, (algo, env_id) in rl.AGENTS.items():
         r = rl.recipe(name)
@@ -56,6 +47,7 @@ def test_the_gains_agents_reach_the_search_box_and_cohen_coon():
     np.testing.assert_allclose(residual[5:], 0.5 * residual[:3])
 
 
+@pytest.mark.slow
 def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
     recipe, root, info = trained
     assert rl.is_cached(recipe, root)
@@ -68,21 +60,6 @@ def test_a_trained_agent_is_saved_and_reloads_to_the_same_episodes(trained):
     np.testing.assert_allclose(many, [rl.evaluate_agent(agent, mode)["cost"] for mode in MODES], rtol=1e-6)
     with pytest.raises(ValueError, match="no snapshot at 600 episodes"):
         rl.load(recipe, 600, root)
-
-
-def test_the_agent_key_holds_the_training_code_libraries_and_env_and_a_changed_recipe_is_not_cached(trained):
-    from thermal_env.fingerprint import behaviour_fingerprint
-    from thermal_env.provenance import library_versions, module_digests
-
-    recipe, root, _ = trained
-    provenance = recipe.as_dict()["provenance"]
-    assert provenance["code"] == module_digests(["baselines.rl", "baselines.sb3_vec_env"])
-    assert provenance["libraries"] == library_versions(["stable-baselines3", "torch", "gymnasium", "numpy"])
-    assert provenance["env_fingerprint"] == behaviour_fingerprint(recipe.n_envs, recipe.env_kwargs())
-    assert rl.why_not_cached(recipe, root) == ""
-    changed = rl.tiny("ppo_heater")
-    changed.hyperparams["learning_rate"] = 5e-4  # the YAML has 1e-3
-    assert not rl.is_cached(changed, root) and rl.why_not_cached(changed, root) == "hyperparams changed"
 
 
 def test_an_interrupted_training_leaves_nothing(tmp_path, monkeypatch):
@@ -98,6 +75,7 @@ def test_an_interrupted_training_leaves_nothing(tmp_path, monkeypatch):
     assert list((tmp_path / "ppo_heater").iterdir()) == []
 
 
+@pytest.mark.slow
 def test_sac_trains_on_the_vector_env(tmp_path):
     recipe = rl.tiny("sac_gains_wide")
     info = rl.train(recipe, tmp_path)
@@ -105,6 +83,7 @@ def test_sac_trains_on_the_vector_env(tmp_path):
     assert rl.evaluate_agent(agent)["cost"] == info["curve"][-1][1]
 
 
+@pytest.mark.slow
 def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(trained):
     from leaderboard import runner
     from leaderboard.kinds import RESPONSE_MODES
@@ -120,6 +99,7 @@ def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(tra
     assert record.info["curve"] == [[0, record.info["curve"][0][1]], [8, record.metrics["nominal"]["cost"]]]
 
 
+@pytest.mark.slow
 def test_train_rl_command(trained, capsys):
     from leaderboard.cli import main
 

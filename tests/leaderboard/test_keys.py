@@ -1,4 +1,5 @@
-"""Run keys and agent keys follow what a run executes (leaderboard.keys, baselines.rl.AgentRecipe.digest)."""
+"""Run keys and agent keys follow what a run executes (leaderboard.keys, baselines.rl.AgentRecipe.digest);
+``trained`` is the session's tiny PPO agent (conftest.py)."""
 
 import importlib
 import sys
@@ -16,7 +17,7 @@ from leaderboard.records import RunSpec
 from leaderboard.store import RunStore
 from thermal_env import provenance
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 #: One run of each gain-set shape: analysed (margins, robust scores) or not.
 GAIN_SET_SPECS = (RunSpec("optimizer", "pso", "pso", 0, 40, robust_scores=True),
@@ -200,16 +201,14 @@ def test_the_key_covers_every_module_a_run_executes(spec, monkeypatch):
 
 
 @pytest.mark.slow
-def test_the_key_covers_every_module_an_rl_run_executes(tmp_path, monkeypatch):
-    from baselines import rl
+def test_the_key_covers_every_module_an_rl_run_executes(trained, monkeypatch):
     from leaderboard import robust
 
     small = tuple(thermal_env.scenario_family("perturbed", 2, 5))
     monkeypatch.setattr(robust, "training_set", lambda: small[:1])
     monkeypatch.setattr(robust, "test_set", lambda: small)
     spec = RunSpec("rl", "ppo_heater", "ppo_heater@8", 0, 8, options=(("tiny", True),), robust_scores=True)
-    rl.train(rl.tiny("ppo_heater"), tmp_path)
-    context, kind = runner.context_for(tmp_path), spec.run_kind
+    context, kind = runner.context_for(trained[1]), spec.run_kind
     executed = _traced_files(lambda: kind.perform(spec, context))
     assert executed and executed <= _allowed_files(spec), sorted(map(str, executed - _allowed_files(spec)))
 
@@ -287,3 +286,19 @@ def test_the_registries_are_never_in_a_key():
         assert "leaderboard.runner" not in modules and "leaderboard.report" not in modules
     assert np.isfinite(kinds.get("optimizer").expected_cost(GAIN_SET_SPECS[0], runner.context_for()))
     assert baselines.rule("simc").__module__ in keys.executed_modules(GAIN_SET_SPECS[3])
+
+
+def test_the_agent_key_holds_the_training_code_libraries_and_env_and_a_changed_recipe_is_not_cached(trained):
+    from baselines import rl
+    from thermal_env.fingerprint import behaviour_fingerprint
+    from thermal_env.provenance import library_versions, module_digests
+
+    recipe, root, _ = trained
+    provenance_of = recipe.as_dict()["provenance"]
+    assert provenance_of["code"] == module_digests(["baselines.rl", "baselines.sb3_vec_env"])
+    assert provenance_of["libraries"] == library_versions(["stable-baselines3", "torch", "gymnasium", "numpy"])
+    assert provenance_of["env_fingerprint"] == behaviour_fingerprint(recipe.n_envs, recipe.env_kwargs())
+    assert rl.why_not_cached(recipe, root) == ""
+    changed = rl.tiny("ppo_heater")
+    changed.hyperparams["learning_rate"] = 5e-4  # the YAML has 1e-3
+    assert not rl.is_cached(changed, root) and rl.why_not_cached(changed, root) == "hyperparams changed"

@@ -19,6 +19,8 @@ from leaderboard.runner import run_all
 from leaderboard.store import RunStore
 from leaderboard.tables import runs_table
 
+pytestmark = pytest.mark.slow  # each runs a leaderboard in processes of its own and kills one of them
+
 COMMON = ["--no-rl", "--no-baselines", "--no-beta", "--long-budget", "0", "--best-known-budget", "0",
           "--robust-seeds", "0", "--no-references", "--quiet"]
 #: Local faults: 24 runs of about 50 ms, long enough to kill a worker and press Ctrl-C mid-run.
@@ -95,7 +97,7 @@ def dask_cluster(tmp_path):
     pytest.importorskip("distributed")
     scheduler_file = tmp_path / "scheduler.json"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "cwd": tmp_path,
-             "env": {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])}}
+             "env": {**os.environ, "PYTHONPATH": str(Path(__file__).parents[2])}}
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                                   "--port", "0", "--no-dashboard", "--scheduler-file", str(scheduler_file)], **quiet)
     nanny = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
