@@ -1,11 +1,14 @@
 """A rerun rewrites every file byte for byte, and an interrupted leaderboard resumes from its store."""
 
+import pytest
+
 from leaderboard import runner
 from leaderboard.cli import main
 
 from .options import MAIN_ONLY, TINY, written_files
 
 
+@pytest.mark.slow  # four leaderboards, one of them interrupted: about 5 s
 def test_rerun_rewrites_every_file_byte_for_byte_and_resumes_after_interruption(tmp_path, monkeypatch, capsys):
     args = [*TINY, *MAIN_ONLY, "--no-rl", "--no-baselines", "--jobs", "1"]
     reference = tmp_path / "reference"

@@ -42,6 +42,7 @@ def test_zoh_coefficients_match_python_control(plant, mode):
     assert p.delay_samples == 300
 
 
+@pytest.mark.slow  # python-control on a grid 100 times finer: about 0.8 s each
 @pytest.mark.parametrize("dead_time_s", [30.04, 7.777, 0.03])
 def test_fractional_dead_time_matches_a_fine_step_simulation_with_python_control(dead_time_s):
     # Drive the plant with a closed-loop heater sequence (held for 0.1 s each), then simulate the
