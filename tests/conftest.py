@@ -1,7 +1,7 @@
 """Session fixtures: the compiled kernels warmed up once, one tiny leaderboard for the tests that read it,
 and one tiny trained RL agent.
 
-The numba kernels compile on their first call (about a minute on a cold cache, well under a second
+The numba kernels compile on their first call (one to two minutes on a cold cache, under a second
 from numba's on-disk cache). ``compiled_kernels`` makes every entry point of the closed loop compile
 (or load) at the start of the session, so that time is the session's, not the first test's.
 """
