@@ -120,7 +120,7 @@ def cmd_train_rl(args: argparse.Namespace) -> int:
     report = {}
     for r in recipes:
         info = json.loads((rl.agent_dir(r, root) / "training.json").read_text())
-        # the curve holds each snapshot's nominal cost (a reloaded snapshot gives the same bits: tests/test_rl.py)
+        # the curve holds each snapshot's nominal cost (a reloaded snapshot gives the same bits: tests/baselines/test_rl.py)
         costs = {int(e): c for e, c in info["curve"] if int(e) in rl.snapshot_budgets(r)}
         report[f"{r.name} seed {r.seed}"] = {"trained_now": any(r is t for t in todo), "train_seconds": info["train_seconds"],
                                             "env_steps_per_s": info["env_steps_per_s"], "nominal_cost": costs}

@@ -117,7 +117,7 @@ def signed_rank_posterior(a: np.ndarray, b: np.ndarray, rope: float, nsamples: i
     The same Dirichlet draws (``RandomState(seed).dirichlet``, drawn at once as baycomp draws
     them) and the same posterior, with the quadratic forms w^T H w of all samples in one
     ``einsum`` instead of baycomp's Python loop over samples, which took 0.12 s per comparison
-    and most of the report's time; ``tests/test_leaderboard.py`` checks it against baycomp.
+    and most of the report's time; ``tests/leaderboard/test_stats.py`` checks it against baycomp.
     """
     diff = np.concatenate(([0.0], b - a))
     sums = diff[:, None] + diff[None, :]

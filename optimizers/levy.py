@@ -18,7 +18,7 @@ in (0, 2], by the Chambers-Mallows-Stuck method (``scipy.stats.levy_stable``; J.
 C. L. Mallows and B. W. Stuck, JASA 71, 1976): Cauchy at beta = 1, Gaussian with variance 2 at
 beta = 2. Mantegna's ratio (without his nonlinear correction) has the right tail but not the
 right body: at beta = 1.5 the median step length is 0.63 against the stable law's 0.97, the
-99th percentile 11.6 against 11.9 (``tests/test_levy.py``).
+99th percentile 11.6 against 11.9 (``tests/optimizers/test_levy.py``).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ term would make :math:`|L|` tend to the constant :math:`K_d K / T` there for eve
 refined with ``scipy.optimize.brentq`` and the peak of :math:`|S|` with a bounded scalar search,
 so the results do not depend on the grid's resolution beyond finding each crossover.
 
-Checked (``tests/test_margins.py``) against python-control's ``stability_margins`` on rational
+Checked (``tests/thermal_env/test_margins.py``) against python-control's ``stability_margins`` on rational
 loops and against the hand-worked SIMC PI on the nominal plant (:math:`L = e^{-\theta s}/(2\theta s)`:
 Ms = 1.59, GM = pi, PM = 61.4 degrees, DM = 64.2 s).
 """

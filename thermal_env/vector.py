@@ -4,7 +4,7 @@
 returns it. The N episodes are the lanes of the compiled kernel's state (``kernel.step_lanes``,
 the loop that ``evaluate_batch`` runs), so a step of all N envs is one call into compiled code
 instead of N Python ``step`` calls. It gives the same observations, rewards and infos as N
-single envs in a ``SyncVectorEnv`` seeded alike (``tests/test_vector_env.py``).
+single envs in a ``SyncVectorEnv`` seeded alike (``tests/thermal_env/test_vector_env.py``).
 
 * Arguments: ``num_envs`` and the single env's, for every env: ``mode`` and the agent interface,
   ``config=EnvConfig(...)`` or its fields as keywords (``action_type``, ``gains``,
