@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import os
+import threading
 import warnings
 from pathlib import Path
 
@@ -150,6 +151,48 @@ class PySwarmsGlobalBest(CallbackDriven):
         swarm.optimize(lambda x: objective(np.clip(x, self.lower, self.upper)), iters=10**9, verbose=False)
 
 
+#: The nevergrad release whose ``_CMA.es`` :func:`_reuse_cma_strategy` was checked against.
+_NEVERGRAD_CMA_CHECKED = "1.0.12"
+_CMA_PATCH_LOCK = threading.Lock()
+
+
+def _reuse_cma_strategy() -> None:
+    """Let nevergrad's CMA return its existing strategy without rebuilding a bound check first.
+
+    In nevergrad 1.0.12 the property ``_CMA.es`` builds a ``Normalizer`` of the parametrization
+    (two copies of it and a round trip of test data, about 0.5 ms) on every read, only to pick
+    the initial step size of a strategy it may have to create; then it returns the existing one
+    unless that one has stopped. At 6 000 evaluations NGOpt runs a portfolio of seven CMAs,
+    every tell goes to all of them, and the property is read 37 500 times: 60 % of the run.
+
+    The replacement returns the existing strategy when nevergrad's own would (it exists, the
+    problem is not 1-D, and it is fcmaes or pycma's ``stop()`` is empty) and hands every other
+    read, creation and restart, to nevergrad's property. ``Normalizer`` draws no random number
+    and changes nothing; pycma checks ``stop()`` once per iteration, so the second read of it on
+    a restart returns the same answer. The asks and results are the same to the bit
+    (``tests/test_references.py``). Any other nevergrad release keeps its own property.
+    """
+    import nevergrad
+    from nevergrad.optimization import optimizerlib
+
+    if nevergrad.__version__ != _NEVERGRAD_CMA_CHECKED:
+        return
+    with _CMA_PATCH_LOCK:
+        original = optimizerlib._CMA.__dict__.get("es")
+        if not isinstance(original, property) or getattr(original.fget, "_reuses_strategy", False):
+            return
+
+        def es(self):
+            strategy = self._es
+            if strategy is not None and self.dimension != 1 and (self._config.fcmaes or not strategy.stop()):
+                return strategy
+            return original.fget(self)
+
+        es._reuses_strategy = True
+        es._nevergrad_es = original
+        optimizerlib._CMA.es = property(es, doc=original.__doc__)
+
+
 class NGOpt(Optimizer):
     """nevergrad's NGOpt, ``popsize`` candidates per batch."""
 
@@ -166,6 +209,7 @@ class NGOpt(Optimizer):
 
         with self._random:
             if self._opt is None:  # built here: the budget is known once minimize() has planned the run
+                _reuse_cma_strategy()
                 param = ng.p.Array(shape=(self.dim,), lower=self.lower, upper=self.upper)
                 param.random_state = np.random.RandomState(int(self.rng.integers(2**32)))
                 self._opt = ng.optimizers.NGOpt(parametrization=param, budget=self.popsize * self.planned_iter,

@@ -80,3 +80,33 @@ def test_global_random_optimisers_give_their_sequential_results_on_threads():
         threaded = list(pool.map(lambda job: _best(*job), jobs))
     assert threaded == sequential
 
+
+
+
+def test_ngopt_reusing_cmas_strategy_gives_nevergrads_own_run_bit_for_bit(monkeypatch):
+    pytest.importorskip("nevergrad")
+    from nevergrad.optimization import optimizerlib
+
+    from optimizers import references
+
+    def run():
+        result = optimizers.get("ngopt")(BOX_8D, seed=3).minimize(lambda X: ((X - 0.3) ** 2).sum(axis=1), 2400)
+        return result.x.tobytes(), result.history.tobytes(), result.fun
+
+    references._reuse_cma_strategy()
+    patched = optimizerlib._CMA.__dict__["es"]
+    if not getattr(patched.fget, "_reuses_strategy", False):
+        pytest.skip("another nevergrad release: its own property is kept")
+    reads = []
+
+    def counted(self):
+        reads.append(self._es is None)
+        return patched.fget(self)
+
+    counted._reuses_strategy = True
+    monkeypatch.setattr(optimizerlib._CMA, "es", property(counted))
+    ours = run()
+    assert len(reads) > 2400 and reads.count(True) >= 1  # every tell reads it; the first read creates it
+    monkeypatch.setattr(optimizerlib._CMA, "es", patched.fget._nevergrad_es)  # nevergrad's own property
+    monkeypatch.setattr(references, "_NEVERGRAD_CMA_CHECKED", "none")  # and no patch on the way
+    assert run() == ours
