@@ -110,3 +110,93 @@ def test_the_markov_window_fixes_the_observation_size():
     for bad in (0.0, -1.0, 2000.0, True, "30"):
         with pytest.raises(ValueError, match=r"markov_window_s must be a number of seconds in \(0, 1000\]"):
             ThermalFOPDTEnv(observation="markov", markov_window_s=bad)
+
+
+def _per_scenario_vector_envs(policy, modes, seed=0, **kwargs):
+    """evaluate_policy_many as it was: one ThermalFOPDTVectorEnv(1, ...) per scenario, stepped in Python."""
+    envs = [ThermalFOPDTVectorEnv(1, mode=mode, **kwargs) for mode in modes]
+    obs = np.concatenate([env.reset(seed=seed)[0] for env in envs])
+    while True:
+        actions = np.asarray(policy(obs), dtype=np.float64).reshape(len(envs), -1)
+        steps = [env.step(actions[i : i + 1]) for i, env in enumerate(envs)]
+        if steps[0][3][0]:
+            return [{name: float(values[0]) for name, values in step[4]["metrics"].items() if not name.startswith("_")}
+                    for step in steps]
+        obs = np.concatenate([step[0] for step in steps])
+
+
+class _Recorded:
+    """A deterministic batched policy of the observation that keeps every batch it is given."""
+
+    def __init__(self, size: int, n_actions: int) -> None:
+        self.weights = np.random.default_rng(3).normal(0.0, 0.02, (size, n_actions))
+        self.seen: list[bytes] = []
+
+    def __call__(self, obs):
+        self.seen.append(obs.tobytes() + str(obs.dtype).encode())
+        return np.tanh(np.atleast_2d(obs).astype(np.float64) @ self.weights) * 1.3  # some beyond [-1, 1]
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"action_type": "heater", "control_interval_s": 1.0, "observation": "markov", "markov_window_s": 30.0},
+    {"action_type": "gains", "control_interval_s": 2.0, "observation": "markov", "markov_window_s": 12.0,
+     "gains": [2.0, 0.02, 10.0, 0.0, 0.0, 1.0, 0.01, 5.0], "noise_std_c": 0.3},
+    {"action_type": "heater", "control_interval_s": 25.0, "noise_std_c": 0.1},
+    {"action_type": "gains", "control_interval_s": 10.0},
+])
+def test_one_kernel_call_for_every_scenario_gives_the_per_scenario_vector_envs_bits(kwargs):
+    # ScenarioLoops (kernel.advance_episodes): plants with other dead times (fractional ones too),
+    # load steps and drift in one call, against one vector env per scenario: the same observations
+    # at every step and the same metrics, to the bit.
+    from thermal_env import Scenario, evaluate_policy_many, scenario_family
+    from thermal_env.scenario import NOMINAL_PLANT, PlantParams
+
+    modes = [*scenario_family("perturbed", 5, 11), "nominal", "disturbance", "drift", "composite",
+             Scenario(PlantParams(1.2, 80.0, 0.0), name="no dead time"),
+             Scenario(PlantParams(NOMINAL_PLANT.gain, 150.0, 45.05), load_step=-5.0, load_time_s=250.0)]
+    size = ThermalFOPDTVectorEnv(1, **kwargs).single_observation_space.shape[0]
+    n_actions = 1 if kwargs["action_type"] == "heater" else 3
+    ours, theirs = _Recorded(size, n_actions), _Recorded(size, n_actions)
+    many = evaluate_policy_many(ours, modes, seed=4, **kwargs)
+    reference = _per_scenario_vector_envs(theirs, modes, seed=4, **kwargs)
+    assert [list(m.items()) for m in many] == [list(m.items()) for m in reference]  # keys in order, floats by ==
+    assert [[repr(v) for v in m.values()] for m in many] == [[repr(v) for v in m.values()] for m in reference]
+    assert ours.seen == theirs.seen and len(ours.seen) > 1
+    assert all(np.isfinite(m["cost"]) for m in many)
+
+
+def test_scenario_loops_record_and_observe_each_episode_as_it_runs_alone():
+    from thermal_env import ClosedLoop, scenario_family
+    from thermal_env.loop import ScenarioLoops
+
+    modes = [*scenario_family("perturbed", 3, 5), "drift"]
+    loops = ScenarioLoops(modes, source="heater", record=True)
+    alone = [ClosedLoop(mode, source="heater", record=True) for mode in modes]
+    rng = np.random.default_rng(0)
+    low, high = np.array([-1e4, -1e6, -1e8, 0.0, 0.0]), np.array([1e4, 1e6, 1e8, 200.0, 1.0])
+    while not loops.done:
+        u = rng.uniform(0.0, 200.0, (len(modes), 1))
+        loops.advance(7, u)
+        for loop, row in zip(alone, u, strict=True):
+            loop.advance(7, row[0])
+        obs, cost = loops.observations(low, high)
+        for i, loop in enumerate(alone):
+            assert obs[i].tobytes() == np.clip(np.array(loop.observation()), low, high).astype(np.float32).tobytes()
+            assert cost[i] == loop.cost
+        assert loops.pipeline(4, 7).tobytes() == np.stack([loop.pipeline(4, 7) for loop in alone]).tobytes()
+    assert loops.metrics() == [loop.metrics() for loop in alone]
+    for i, loop in enumerate(alone):
+        for row, values in enumerate(loop.trajectory().values()):
+            assert loops._record[i, row].tobytes() == values.tobytes()
+    with pytest.raises(ValueError, match="at least one"):
+        ScenarioLoops([])
+
+
+def test_evaluate_policy_many_checks_the_actions_as_the_envs_do():
+    from thermal_env import evaluate_policy_many
+
+    with pytest.raises(ValueError, match="finite"):
+        evaluate_policy_many(lambda obs: np.where(obs[:, :1] > 1e9, 0.0, np.nan), ["nominal", "composite"],
+                             action_type="heater")
+    with pytest.raises(ValueError, match=r"actions must have shape \(1, 3\) per mode"):
+        evaluate_policy_many(lambda obs: np.zeros((2, 2)), ["nominal", "composite"])

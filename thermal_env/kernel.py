@@ -384,6 +384,66 @@ def advance_lanes(L, S, table, plant, noise, external, record, n_steps, source):
     return _LANE_STEPS[source, noise.size > 0](L, S, table, plant, noise, external, record, n_steps)
 
 
+# Episodes that do not share a plant (each its own dead time, so its own state layout): row i
+# of ``S`` is the one-lane state of episode i, advanced by the one-lane loop, all in one call.
+@numba.njit(cache=True, error_model="numpy")
+def _episodes_heater(S, table, plants, noise, external, record, n_steps):
+    n_run = 0
+    for i in range(S.shape[0]):
+        n_run = step_lanes(1, S[i], table, plants[i], noise[i:i + 1], external[i:i + 1], record[i:i + 1], n_steps,
+                           SOURCE_HEATER, False, record.shape[0] > 0)
+    return n_run
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _episodes_heater_noisy(S, table, plants, noise, external, record, n_steps):
+    n_run = 0
+    for i in range(S.shape[0]):
+        n_run = step_lanes(1, S[i], table, plants[i], noise[i:i + 1], external[i:i + 1], record[i:i + 1], n_steps,
+                           SOURCE_HEATER, True, record.shape[0] > 0)
+    return n_run
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _episodes_phi(S, table, plants, noise, external, record, n_steps):
+    n_run = 0
+    for i in range(S.shape[0]):
+        n_run = step_lanes(1, S[i], table, plants[i], noise[i:i + 1], external[i:i + 1], record[i:i + 1], n_steps,
+                           SOURCE_PHI, False, record.shape[0] > 0)
+    return n_run
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _episodes_phi_noisy(S, table, plants, noise, external, record, n_steps):
+    n_run = 0
+    for i in range(S.shape[0]):
+        n_run = step_lanes(1, S[i], table, plants[i], noise[i:i + 1], external[i:i + 1], record[i:i + 1], n_steps,
+                           SOURCE_PHI, True, record.shape[0] > 0)
+    return n_run
+
+
+_EPISODE_STEPS = {(SOURCE_HEATER, False): _episodes_heater, (SOURCE_HEATER, True): _episodes_heater_noisy,
+                  (SOURCE_PHI, False): _episodes_phi, (SOURCE_PHI, True): _episodes_phi_noisy}
+
+
+def advance_episodes(S, table, plants, noise, external, record, n_steps, source):
+    """Advance n episodes on plants of their own by ``n_steps`` samples, in one call.
+
+    Row i of ``S`` (n, >= state size) is episode i's one-lane state (the layout with L = 1 and
+    its own dead time), ``plants`` (n, 4, N) its plant, ``external`` (n, 3) its action,
+    ``noise`` (n, N) or (0, 0), ``record`` (n, 6, N) or (0, 0, 0): each episode runs the
+    one-lane loop of :func:`advance` with its own arrays, so it gives the numbers it gives alone.
+    """
+    return _EPISODE_STEPS[source, noise.size > 0](S, table, plants, noise, external, record, n_steps)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def observe_episodes(S, low, high, obs, cost):
+    """:func:`observe_lanes` of each one-lane state, the rows of ``S`` (see :func:`advance_episodes`)."""
+    for i in range(S.shape[0]):
+        observe_lanes(S[i], 1, low, high, obs[i:i + 1], cost[i:i + 1])
+
+
 @numba.njit(cache=True, error_model="numpy")
 def observe_lanes(S, L, low, high, obs, cost):
     """Each lane's observation ``(e, ec, I, u_prev, t / H)`` clipped to [low, high] into ``obs``

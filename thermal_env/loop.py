@@ -1,7 +1,9 @@
 """The one boundary between the compiled kernel and Python: :class:`ClosedLoop` and :func:`batch_metrics`.
 
 Everything that runs the benchmark's closed loop (``evaluate``, ``simulate``, the floors, the
-env, ``evaluate_policy``) goes through these two; none of them touches the kernel's arrays.
+env, ``evaluate_policy``) goes through these two, or through their many-episode forms
+:class:`ClosedLoops` (the native vector env) and :class:`ScenarioLoops` (``evaluate_policy_many``);
+none of them touches the kernel's arrays.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from .gains import DEFAULT_GAINS, as_gain_array
 from .scenario import Scenario, as_scenario, plant_profile
 from .spec import GAMMA, HORIZON_S, N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN
 
-__all__ = ["ClosedLoop", "ClosedLoops", "SOURCES", "batch_metrics", "metric_names", "metrics_dict"]
+__all__ = ["ClosedLoop", "ClosedLoops", "SOURCES", "ScenarioLoops", "batch_metrics", "metric_names", "metrics_dict"]
 
 METRIC_NAMES = kernel.METRIC_NAMES
 #: Where the heater command comes from: the gain set's own fuzzy engine, corrections
@@ -243,4 +245,78 @@ class ClosedLoops:
         for lane in range(self.n):
             kernel.finalise(self._state, self.n, lane, self._out_row)
             result.append(metrics_dict(self._out_row, self.scenario))
+        return result
+
+
+class ScenarioLoops:
+    """N episodes, each on a scenario of its own, stepped by one kernel call.
+
+    The lanes of :class:`ClosedLoops` share one plant (one dead-time line, one set of plant
+    coefficients), so plants with other dead times cannot share them. Here each episode keeps
+    the one-lane state of :class:`ClosedLoop`, a row of one array, and
+    :func:`~thermal_env.kernel.advance_episodes` runs them all in one call: each episode gives
+    the bits it gives alone (``tests/test_vector_env.py``). Actions from outside
+    (``source="phi"`` or ``"heater"``), one gain set, each episode its own measurement noise.
+    ``thermal_env.evaluate_policy_many`` steps its episodes with it.
+    """
+
+    def __init__(self, modes, gains=None, *, source: str = "phi", record: bool = False) -> None:
+        if source not in ("phi", "heater"):
+            raise ValueError(f"source must be 'phi' or 'heater', got {source!r}")
+        self.scenarios = tuple(as_scenario(mode) for mode in modes)
+        if not self.scenarios:
+            raise ValueError("modes must hold at least one mode or Scenario")
+        self.n = len(self.scenarios)
+        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
+        self._source = SOURCES[source]
+        self._profiles = [plant_profile(s) for s in self.scenarios]
+        self._plants = np.stack([p.coefficients for p in self._profiles])
+        self._table = fuzzy_table()
+        self._state = np.empty((self.n, max(kernel.state_size(p.delay_samples) for p in self._profiles)))
+        self._external = np.zeros((self.n, 3))
+        self._record = np.empty((self.n, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
+        self._noise = np.empty((0, 0))
+        self._obs = np.empty((self.n, 5), dtype=np.float32)
+        self._cost = np.empty(self.n)
+        self._out_row = np.empty(len(METRIC_NAMES))
+        self.reset()
+
+    def reset(self, noise_c: np.ndarray | None = None) -> None:
+        """Start every episode again; ``noise_c`` is (n, N) measurement noise in degC, or None."""
+        self._noise = np.empty((0, 0)) if noise_c is None else np.ascontiguousarray(noise_c, dtype=float)
+        gains = self.gains.reshape(1, 8)
+        no_noise = self._noise  # (0, 0): every episode noise-free
+        for i, p in enumerate(self._profiles):
+            noise = self._noise[i : i + 1] if self._noise.size else no_noise
+            kernel.init_state(self._state[i], 1, gains, 0, 1, p.delay_samples, p.segment_split, noise)
+
+    def advance(self, n_steps: int, actions: np.ndarray) -> None:
+        """Run ``n_steps`` samples of every episode, each holding its row of ``actions`` ((n, 3) phi, or (n, 1) u)."""
+        self._external[:, : actions.shape[1]] = actions
+        kernel.advance_episodes(self._state, self._table, self._plants, self._noise, self._external, self._record,
+                                n_steps, self._source)
+
+    @property
+    def k(self) -> int:
+        return int(self._state[0, _ROW["k"]])
+
+    @property
+    def done(self) -> bool:
+        return self.k >= N_SAMPLES
+
+    def observations(self, low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ClosedLoops.observations` of every episode."""
+        kernel.observe_episodes(self._state, low, high, self._obs, self._cost)
+        return self._obs.copy(), self._cost
+
+    def pipeline(self, n_intervals: int, samples_per_interval: int) -> np.ndarray:
+        """(n, n_intervals): :meth:`ClosedLoop.pipeline` of every episode (``record=True``)."""
+        return _pipeline(self._record, self.k, n_intervals, samples_per_interval)
+
+    def metrics(self) -> list[dict[str, float]]:
+        """The metrics of every episode, finished, on its scenario."""
+        result = []
+        for i, scenario in enumerate(self.scenarios):
+            kernel.finalise(self._state[i], 1, 0, self._out_row)
+            result.append(metrics_dict(self._out_row, scenario))
         return result

@@ -6,12 +6,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from gymnasium.utils import seeding
 
 from .env import ThermalFOPDTEnv
 from .evaluate import Trajectory
+from .loop import ScenarioLoops
 from .scenario import Scenario
-from .spec import N_SAMPLES, SAMPLE_TIME_S
-from .vector import ThermalFOPDTVectorEnv
+from .spec import N_SAMPLES, SAMPLE_TIME_S, U_MAX, U_MIN
 
 __all__ = ["evaluate_policy", "evaluate_policy_many", "simulate_policy"]
 
@@ -107,10 +108,11 @@ def evaluate_policy_many(
 ) -> list[dict[str, float]]:
     """Roll one batched ``policy`` through an episode of every mode at once; each episode's metrics.
 
-    The episodes advance in lockstep, one native vector env per scenario (the lanes of a vector
-    env share their plant), so the policy is called once per step for all of them: a neural
-    policy scored on hundreds of plants costs one forward pass per step, not hundreds. Each
-    episode gives the bits :func:`evaluate_policy` gives for the same policy and scenario.
+    The episodes advance in lockstep, all of them in one kernel call per step
+    (:class:`~thermal_env.loop.ScenarioLoops`: each keeps a state of its own, since the lanes of
+    a vector env share their plant), and the policy is called once per step for all of them: a
+    neural policy scored on hundreds of plants costs one forward pass per step, not hundreds.
+    Each episode gives the bits :func:`evaluate_policy` gives for the same policy and scenario.
 
     Parameters
     ----------
@@ -133,24 +135,57 @@ def evaluate_policy_many(
         raise ValueError("modes must hold at least one mode or Scenario")
     if not callable(policy):
         raise ValueError(f"policy must be callable (observations -> actions), got {policy!r}")
-    envs = [ThermalFOPDTVectorEnv(1, mode=mode, action_type=action_type, gains=gains,
-                                  control_interval_s=control_interval_s, noise_std_c=noise_std_c,
-                                  observation=observation, markov_window_s=markov_window_s) for mode in modes]
-    sizes = sorted({env.single_observation_space.shape[0] for env in envs})
+    # One single env per mode validates the arguments and defines that episode's spaces.
+    envs = [ThermalFOPDTEnv(mode=mode, action_type=action_type, gains=gains, control_interval_s=control_interval_s,
+                            noise_std_c=noise_std_c, observation=observation, markov_window_s=markov_window_s)
+            for mode in modes]
+    sizes = sorted({env.observation_space.shape[0] for env in envs})
     if len(sizes) > 1:
         raise ValueError(f"the modes' Markov observations have sizes {sizes} (their dead times differ): "
                          "give markov_window_s to fix the size")
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
-    obs = np.concatenate([env.reset(seed=seed)[0] for env in envs])
+    return _lockstep(policy, envs, seed)
+
+
+def _lockstep(policy, envs: list[ThermalFOPDTEnv], seed) -> list[dict[str, float]]:
+    """The episodes of ``envs`` (alike but for their scenarios) in lockstep, one kernel call per step.
+
+    Each episode is what ``ThermalFOPDTVectorEnv(1, ...)`` of its scenario, reset with ``seed``,
+    gives: the same noise, observations, clipping and heater mapping, the same arithmetic on the
+    same rows (``tests/test_vector_env.py``), without a vector env and its Python per scenario.
+    """
+    t = envs[0]
+    n = len(envs)
+    loops = ScenarioLoops([env.scenario for env in envs], t.gains,
+                          source="heater" if t.action_type == "heater" else "phi", record=t.pipeline_length > 0)
+    if t.noise_std_c > 0.0:  # each episode's own generator, seeded as a vector env seeds its env 0
+        loops.reset(np.stack([seeding.np_random(seed)[0].normal(0.0, t.noise_std_c, N_SAMPLES) for _ in envs]))
+    low = t.observation_space.low[:5].astype(np.float64)
+    high = t.observation_space.high[:5].astype(np.float64)
+    n_actions = t.action_space.shape[0]
+
+    def observe() -> np.ndarray:
+        base, _ = loops.observations(low, high)
+        if not t.pipeline_length:
+            return base
+        return np.concatenate([base, loops.pipeline(t.pipeline_length, t.steps_per_action).astype(np.float32)], axis=1)
+
+    obs = observe()
     while True:
-        actions = np.asarray(policy(obs), dtype=np.float64).reshape(len(envs), -1)
-        steps = [env.step(actions[i : i + 1]) for i, env in enumerate(envs)]
-        if steps[0][3][0]:  # one horizon: every episode ends at the same step
-            return [{name: float(values[0]) for name, values in step[4]["metrics"].items() if not name.startswith("_")}
-                    for step in steps]
-        obs = np.concatenate([step[0] for step in steps])
+        act = np.asarray(policy(obs), dtype=np.float64).reshape(n, -1)
+        if act.shape[1] != n_actions:
+            raise ValueError(f"actions must have shape {(1, n_actions)} per mode, got {(1, act.shape[1])}")
+        if not np.isfinite(act.sum(axis=1)).all():  # as each env checks its row
+            raise ValueError("actions must be finite numbers in [-1, 1]")
+        act = act.clip(-1.0, 1.0)
+        if t.action_type == "heater":
+            act = U_MIN + (act + 1.0) * 0.5 * (U_MAX - U_MIN)
+        loops.advance(t.steps_per_action, act)
+        if loops.done:  # one horizon: every episode ends at the same step
+            return loops.metrics()
+        obs = observe()
 
 
 def _rollout(policy, env: ThermalFOPDTEnv, seed):

@@ -9,8 +9,9 @@ single envs in a ``SyncVectorEnv`` seeded alike (``tests/test_vector_env.py``).
 * Arguments: the single env's (``mode``, ``action_type``, ``gains``, ``control_interval_s``,
   ``noise_std_c``, ``observation``, ``markov_window_s``) for every env; ``randomize`` is not
   available (each env would need a plant of its own, and the lanes share one): use
-  ``vectorization_mode="sync"``. ``thermal_env.evaluate_policy_many`` steps one vector env per
-  scenario in lockstep, for a policy scored on many plants.
+  ``vectorization_mode="sync"``. For a policy scored on many plants, ``thermal_env.evaluate_policy_many``
+  steps one episode per scenario in lockstep (``thermal_env.loop.ScenarioLoops``), each as a
+  vector env of one env would.
 * Seeding: ``reset(seed=s)`` seeds env i with ``s + i`` (a list gives each env its own), as
   ``SyncVectorEnv`` does; each env's measurement noise comes from its own generator.
 * Autoreset: Gymnasium 1.x's default, next-step: the step after an episode ends resets that env,
