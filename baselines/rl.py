@@ -146,13 +146,72 @@ class TrainedAgent:
     normalizer: object | None
     info: dict
 
+    _actions: object = field(default=None, init=False, repr=False, compare=False)
+
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """Deterministic actions for a batch (n, size) of raw observations (or one observation)."""
+        """Deterministic actions for a batch (n, size) of raw observations (or one observation).
+
+        SB3's ``predict(batch, deterministic=True)``, to the bit; for PPO's Gaussian and SAC's
+        squashed Gaussian policies through the networks directly (:func:`_deterministic_actions`).
+        """
         batch = np.atleast_2d(obs)
         if self.normalizer is not None:
             batch = self.normalizer.normalize_obs(batch)
-        action, _ = self.model.predict(batch, deterministic=True)
+        if self._actions is None:
+            self._actions = _deterministic_actions(self.model) or (
+                lambda b: self.model.predict(b, deterministic=True)[0])
+        action = self._actions(batch)
         return action if np.ndim(obs) > 1 else action[0]
+
+
+def _deterministic_actions(policy):
+    """``policy.predict(batch, deterministic=True)[0]`` without its per-call overhead, or None.
+
+    ``predict`` spends two thirds of its time around the networks: it switches every module to
+    eval mode (a walk over the module tree), copies and checks the observation and builds a
+    torch distribution to take its mode. Its deterministic action is the mean of the Gaussian
+    head: ``action_net`` of the actor's latent for PPO (clipped to the action box), tanh of
+    ``mu`` for SAC (unscaled to the box). This calls the same modules on the same float32 batch
+    under ``no_grad``, and applies the same numpy clip or unscaling, so the actions are the same
+    bits (``benchmarks/check_bits.py`` compares every episode of the committed agents); 2-3x
+    faster per call. Any other policy (state-dependent exploration, other distributions or
+    action spaces) returns None: ``predict`` then.
+    """
+    import torch as th
+    from gymnasium import spaces
+    from stable_baselines3.common.distributions import DiagGaussianDistribution, SquashedDiagGaussianDistribution
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    if not isinstance(policy.action_space, spaces.Box) or isinstance(policy.observation_space, spaces.Dict):
+        return None
+    if (type(policy) is ActorCriticPolicy and type(policy.action_dist) is DiagGaussianDistribution
+            and not policy.use_sde and not policy.squash_output):
+        def head(obs):  # get_distribution's mean: the Gaussian's mode
+            features = policy.extract_features(obs, policy.pi_features_extractor)
+            return policy.action_net(policy.mlp_extractor.forward_actor(features))
+    elif (type(policy) is SACPolicy and type(policy.actor.action_dist) is SquashedDiagGaussianDistribution
+          and not policy.actor.use_sde and policy.squash_output):
+        actor = policy.actor
+
+        def head(obs):  # Actor.forward's mean and its squashed mode (the log std is not needed)
+            return th.tanh(actor.mu(actor.latent_pi(actor.extract_features(obs, actor.features_extractor))))
+    else:
+        return None
+    obs_shape, action_shape = policy.observation_space.shape, policy.action_space.shape
+    low, high = policy.action_space.low, policy.action_space.high
+    device = policy.device  # a walk over the parameters each time it is read
+
+    def actions(batch: np.ndarray) -> np.ndarray:
+        if policy.training:  # predict's set_training_mode(False), once
+            policy.set_training_mode(False)
+        obs = th.as_tensor(np.array(batch).reshape((-1, *obs_shape)), device=device)  # obs_to_tensor's copy
+        with th.no_grad():
+            out = head(obs)
+        out = out.cpu().numpy().reshape((-1, *action_shape))
+        return policy.unscale_action(out) if policy.squash_output else np.clip(out, low, high)
+
+    return actions
 
 
 def _require_sb3():

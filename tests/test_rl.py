@@ -100,6 +100,28 @@ def test_sac_trains_on_the_vector_env(tmp_path):
     assert rl.evaluate_agent(agent)["cost"] == info["curve"][-1][1]
 
 
+def _predict_and_act_agree(agent):
+    rng = np.random.default_rng(0)
+    size = agent.model.observation_space.shape[0]
+    assert rl._deterministic_actions(agent.model) is not None  # the direct path, not predict
+    for n in (1, 16, 200):
+        raw = (rng.normal(size=(n, size)) * [10.0, 1.0, 1e3, 50.0, 0.3, *[50.0] * (size - 5)]).astype(np.float32)
+        ours = agent.act(raw)
+        theirs, _ = agent.model.predict(agent.normalizer.normalize_obs(raw), deterministic=True)
+        assert ours.dtype == theirs.dtype and ours.shape == theirs.shape and ours.tobytes() == theirs.tobytes()
+        assert agent.act(raw[0]).tobytes() == agent.model.predict(agent.normalizer.normalize_obs(raw[:1]),
+                                                                  deterministic=True)[0][0].tobytes()
+    assert not agent.model.training
+
+
+def test_the_agents_actions_are_sb3s_predict_to_the_bit(trained, tmp_path):
+    recipe, root, _ = trained
+    _predict_and_act_agree(rl.load(recipe, 8, root))
+    sac = rl.tiny("sac_heater")
+    rl.train(sac, tmp_path)
+    _predict_and_act_agree(rl.load(sac, 8, tmp_path))
+
+
 def test_a_leaderboard_rl_run_records_every_mode_its_responses_and_its_curve(trained):
     from leaderboard import runner
 
