@@ -14,7 +14,7 @@ from thermal_env.env_config import as_env_config
 from thermal_env.rollout import evaluate_policy_many
 from thermal_env.vector import ThermalFOPDTVectorEnv
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 HEATER = {"action_type": "heater", "control_interval_s": 1.0, "noise_std_c": 0.2, "observation": "markov",
           "markov_window_s": 30.0}
 
