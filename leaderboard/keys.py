@@ -53,8 +53,13 @@ def provenance(spec) -> dict:
     """What the result of ``spec`` depends on besides its spec: ``code`` (module -> digest),
     ``libraries`` (distribution -> version) and ``depends`` (the kind's own, e.g. an agent's key)."""
     kind = spec.run_kind
-    return {"code": module_digests(executed_modules(spec)), "libraries": library_versions(kind.libraries_of(spec)),
+    return {"code": dict(_digests(executed_modules(spec))), "libraries": library_versions(kind.libraries_of(spec)),
             "depends": kind.dependencies(spec)}
+
+
+@functools.cache  # many runs execute the same modules; a new process (or a test's cache_clear) reads them afresh
+def _digests(modules: tuple[str, ...]) -> dict[str, str]:
+    return module_digests(modules)
 
 
 def run_key(spec, provenance_of: dict | None = None) -> str:

@@ -30,6 +30,7 @@ def _clear_caches() -> None:
     provenance._file_digest.cache_clear()
     provenance._imported_modules.cache_clear()
     keys._closure.cache_clear()
+    keys._digests.cache_clear()
     from baselines import rl
 
     rl._fingerprint.cache_clear()
