@@ -60,7 +60,9 @@ class RLKind(RunKind):
 
     def entry_modules(self, spec) -> tuple[str, ...]:
         robust = ("leaderboard.robust",) if spec.robust_scores else ()
-        return (type(self).__module__, "baselines.rl", *robust)
+        # the vector env: the agent's cache check plays its training env for the fingerprint
+        # (reached through gym.make_vec's registered entry point, which no import names)
+        return (type(self).__module__, "baselines.rl", "thermal_env.vector", *robust)
 
     def dependencies(self, spec) -> dict:
         if not _has_sb3():
