@@ -275,7 +275,7 @@ def _leaderboard_plan(args: argparse.Namespace):
     names = [name.strip() for name in args.optimizers.split(",") if name.strip()] if args.optimizers else None
     specs = build_specs(seeds=seeds, budget=args.budget, objective=args.objective, optimizer_names=names,
                         include_baselines=not args.no_baselines, include_rl=not args.no_rl, rl_seeds=rl_seeds,
-                        rl_tiny=args.quick or args.rl_tiny,
+                        rl_tiny=args.quick or args.rl_tiny, score_references=not args.quick,
                         include_beta=not args.no_beta, long_seeds=long_seeds, long_budget=long_budget,
                         best_known_budget=best_known_budget, robust_seeds=robust_seeds,
                         include_references=not args.no_references)
@@ -351,7 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--jobs", type=int, help="local processes (default: all cores)")
     lb.add_argument("--dask-scheduler", help="address of a Dask scheduler, tcp://HOST:PORT (extra 'dask')")
     lb.add_argument("--quick", action="store_true",
-                    help="3 seeds, tiny RL agents, written to results/quick (not committed): about a minute")
+                    help="3 seeds, tiny RL agents, no robust-track scores for the tiny agents and the model-based "
+                         "references, written to results/quick (not committed): under a minute")
     lb.add_argument("--rl-seeds", help="training seeds of each RL agent (default 5; 1 with --quick) or a list")
     lb.add_argument("--rl-tiny", action="store_true", help="the RL agents' few-second recipes (tests), in OUT/rl")
     lb.add_argument("--rl-dir", help="RL agent directory (default: results/rl, the committed agents, whatever --out is; "

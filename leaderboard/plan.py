@@ -39,8 +39,8 @@ BEST_KNOWN_SEARCHES = (("best_known[cmaes_ipop]", "cmaes", (("restarts", "ipop")
 def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nominal", optimizer_names: list[str] | None = None,
                 include_baselines: bool = True, include_rl: bool = True, rl_seeds: list[int] = (0, 1, 2, 3, 4),
                 rl_tiny: bool = False, include_beta: bool = True, long_seeds: list[int] = (), long_budget: int = 0,
-                best_known_budget: int = 0, robust_seeds: list[int] = (), include_references: bool = True
-                ) -> list[RunSpec]:
+                best_known_budget: int = 0, robust_seeds: list[int] = (), include_references: bool = True,
+                score_references: bool = True) -> list[RunSpec]:
     """Every run of a leaderboard, longest first (so that parallel workers finish together).
 
     The main experiment (every optimiser over ``seeds`` with ``budget`` evaluations), the LMPSO
@@ -62,7 +62,8 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
     scored = bool(robust_seeds)  # the robust track scores every controller on its test set
     specs = []
     if include_references:
-        specs += [RunSpec(ReferenceKind.name, name, name, robust_scores=scored) for name in REFERENCES]
+        # a reference's 216 robust-track episodes are Python-level (about 18 s each): --quick spares them
+        specs += [RunSpec(ReferenceKind.name, name, name, robust_scores=scored and score_references) for name in REFERENCES]
     if best_known_budget:
         objectives = dict.fromkeys([objective, *MODES])
         specs += [RunSpec(OptimizerKind.name, name, label, 0, best_known_budget, target, options, track="best_known")

@@ -78,8 +78,9 @@ class RLKind(RunKind):
         return rl.is_cached(self.recipe(spec), context.rl_dir)
 
     def runs_here(self, spec, context: RunContext) -> bool:
-        # A Dask worker may not hold the agent files; an agent to train shows its progress here.
-        return context.distributed or not self.saved(spec, context)
+        # A Dask worker may not hold the agent files; an agent to train shows its progress here,
+        # except the few-second tiny ones (tests, --quick), which train on the worker processes.
+        return context.distributed or not (dict(spec.options).get("tiny") or self.saved(spec, context))
 
     def announce(self, spec, context: RunContext) -> str | None:
         if not _has_sb3() or self.saved(spec, context):
