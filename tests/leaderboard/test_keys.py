@@ -187,7 +187,7 @@ def _allowed_files(spec) -> set[Path]:
     RunSpec("optimizer", "lmpso", "lmpso", 0, 40, robust_scores=True),
     RunSpec("optimizer", "de", "de", 0, 40, objective="robust", track="robust", robust_scores=True),
     RunSpec("baseline", "cohen_coon", "cohen_coon", robust_scores=True),
-    RunSpec("reference", "mpc", "mpc", robust_scores=True),
+    pytest.param(RunSpec("reference", "mpc", "mpc", robust_scores=True), marks=pytest.mark.slow),
 ], ids=lambda spec: spec.label)
 def test_the_key_covers_every_module_a_run_executes(spec, monkeypatch):
     from leaderboard import robust
@@ -289,6 +289,7 @@ def test_the_registries_are_never_in_a_key():
     assert baselines.rule("simc").__module__ in keys.executed_modules(GAIN_SET_SPECS[3])
 
 
+@pytest.mark.slow  # the session's tiny trained agent
 def test_the_agent_key_holds_the_training_code_libraries_and_env_and_a_changed_recipe_is_not_cached(trained):
     from baselines import rl
     from thermal_env.fingerprint import behaviour_fingerprint

@@ -83,6 +83,7 @@ def test_global_random_optimisers_give_their_sequential_results_on_threads():
 
 
 
+@pytest.mark.slow  # NGOpt's own overhead, as the other NGOpt runs
 def test_ngopt_reusing_cmas_strategy_gives_nevergrads_own_run_bit_for_bit(monkeypatch):
     pytest.importorskip("nevergrad")
     from nevergrad.optimization import optimizerlib
