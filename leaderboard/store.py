@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Iterator
 from pathlib import Path
 
 from .records import RunRecord
@@ -65,14 +64,6 @@ class RunStore:
         tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
         tmp.write_text(json.dumps(record.to_json(), allow_nan=True))
         os.replace(tmp, path)
-
-    def records(self) -> Iterator[RunRecord]:
-        """Every readable record in the store, of any key (files of other formats are skipped, not moved)."""
-        for path in sorted(self.directory.glob("*.json")):
-            try:
-                yield RunRecord.from_json(json.loads(path.read_text()))
-            except (OSError, ValueError):
-                continue
 
 
 def ensure_writable(directory: Path, what: str) -> None:

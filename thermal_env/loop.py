@@ -181,6 +181,23 @@ def _pipeline(record: np.ndarray, k: int, n_intervals: int, samples_per_interval
     return commands.reshape(record.shape[0], n_intervals, samples_per_interval).sum(axis=2) / samples_per_interval
 
 
+def _external_buffers(loops, gains, source: str, record: bool) -> None:
+    """The gain set, action source and buffers of ``loops.n`` episodes stepped with actions from
+    outside (:class:`ClosedLoops`, :class:`ScenarioLoops`)."""
+    if source not in ("phi", "heater"):
+        raise ValueError(f"source must be 'phi' or 'heater', got {source!r}")
+    n = loops.n
+    loops.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
+    loops._source = SOURCES[source]
+    loops._table = fuzzy_table()
+    loops._external = np.zeros((n, 3))
+    loops._record = np.empty((n, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
+    loops._noise = np.empty((0, 0))
+    loops._obs = np.empty((n, 5), dtype=np.float32)
+    loops._cost = np.empty(n)
+    loops._out_row = np.empty(len(METRIC_NAMES))
+
+
 class ClosedLoops:
     """N episodes of one scenario side by side, stepped by one kernel call (the native vector env).
 
@@ -191,21 +208,11 @@ class ClosedLoops:
 
     def __init__(self, n: int, mode: str | Scenario = "nominal", gains=None, *, source: str = "phi",
                  record: bool = False) -> None:
-        if source not in ("phi", "heater"):
-            raise ValueError(f"source must be 'phi' or 'heater', got {source!r}")
         self.n = int(n)
         self.scenario = as_scenario(mode)
-        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
-        self._source = SOURCES[source]
         self._profile = plant_profile(self.scenario)
-        self._table = fuzzy_table()
+        _external_buffers(self, gains, source, record)
         self._state = np.empty(kernel.state_size(self._profile.delay_samples, self.n))
-        self._external = np.zeros((self.n, 3))
-        self._record = np.empty((self.n, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
-        self._noise = np.empty((0, 0))
-        self._obs = np.empty((self.n, 5), dtype=np.float32)
-        self._cost = np.empty(self.n)
-        self._out_row = np.empty(len(METRIC_NAMES))
         self.reset()
 
     def reset(self, noise_c: np.ndarray | None = None) -> None:
@@ -261,24 +268,14 @@ class ScenarioLoops:
     """
 
     def __init__(self, modes, gains=None, *, source: str = "phi", record: bool = False) -> None:
-        if source not in ("phi", "heater"):
-            raise ValueError(f"source must be 'phi' or 'heater', got {source!r}")
         self.scenarios = tuple(as_scenario(mode) for mode in modes)
         if not self.scenarios:
             raise ValueError("modes must hold at least one mode or Scenario")
         self.n = len(self.scenarios)
-        self.gains = as_gain_array(DEFAULT_GAINS if gains is None else gains)
-        self._source = SOURCES[source]
         self._profiles = [plant_profile(s) for s in self.scenarios]
         self._plants = np.stack([p.coefficients for p in self._profiles])
-        self._table = fuzzy_table()
+        _external_buffers(self, gains, source, record)
         self._state = np.empty((self.n, max(kernel.state_size(p.delay_samples) for p in self._profiles)))
-        self._external = np.zeros((self.n, 3))
-        self._record = np.empty((self.n, len(kernel.TRAJ_NAMES), N_SAMPLES)) if record else np.empty((0, 0, 0))
-        self._noise = np.empty((0, 0))
-        self._obs = np.empty((self.n, 5), dtype=np.float32)
-        self._cost = np.empty(self.n)
-        self._out_row = np.empty(len(METRIC_NAMES))
         self.reset()
 
     def reset(self, noise_c: np.ndarray | None = None) -> None:
