@@ -205,6 +205,20 @@ class LinearMPC:
         self._u_prev = u
         return u
 
+    def applied(self, u: float) -> None:
+        """Tell the MPC that ``u``, not its own last move, reached the heater this interval.
+
+        Call it after ``__call__`` when another controller's input was applied (an imitation
+        learner's, a noisy one): the estimator then tracks the real plant, and the next move
+        penalises its change from ``u``. Told its own move, the state is unchanged to the bit.
+        """
+        u = float(u)
+        if not self._delay:  # the model already advanced with the move it sent: correct by the difference
+            self._y_model += self._b * (u - self._u_prev)
+        else:
+            self._sent[-1] = u
+        self._u_prev = u
+
 
 class HeaterPolicy:
     """A controller ``u = controller(y)`` as a policy of the env's ``heater`` action type.
@@ -226,6 +240,14 @@ class HeaterPolicy:
         u = self.controller(y)
         low, high = self.heater_limits
         return np.array([(u - low) / (high - low) * 2.0 - 1.0], dtype=np.float32)
+
+    def applied(self, action) -> None:
+        """Tell the controller the action in [-1, 1] that the env actually applied (clipped and
+        mapped to the heater limits as the env does); it needs an ``applied(u)`` method
+        (:meth:`LinearMPC.applied`)."""
+        low, high = self.heater_limits
+        a = min(max(float(np.asarray(action).reshape(-1)[0]), -1.0), 1.0)
+        self.controller.applied(low + (a + 1.0) * 0.5 * (high - low))
 
 
 #: The model-based references: name -> control interval in seconds, on SPEC's set-up.

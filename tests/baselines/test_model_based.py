@@ -108,3 +108,50 @@ def test_a_reference_run_records_every_mode_the_robust_scores_and_its_responses(
     assert set(record.metrics) == set(MODES) and len(record.robust["test_costs"]) == 2
     assert record.robust["test_worst"] == max(record.robust["test_costs"])
     assert len(record.trajectories["nominal"]["y"]) == 10_000
+
+
+def _mpc_state(mpc: LinearMPC) -> tuple:
+    return mpc._y_model, mpc._d, tuple(mpc._sent), mpc._u_prev
+
+
+@pytest.mark.parametrize("interval_s", [1.0, 100.0])  # a 30-interval dead-time pipeline, and none (30 s rounds to 0)
+def test_an_mpc_told_its_own_move_is_unchanged_to_the_bit(interval_s):
+    settings = MPCSettings(interval_s=interval_s, prediction_steps=40, control_moves=10)
+    told, untold = LinearMPC(settings=settings), LinearMPC(settings=settings)
+    plant_y = 0.0
+    for _ in range(60):
+        u = told(plant_y)
+        assert untold(plant_y) == u
+        told.applied(u)
+        assert _mpc_state(told) == _mpc_state(untold)
+        plant_y += 0.02 * (1.5 * u - plant_y)
+
+
+def test_an_mpc_told_the_applied_inputs_tracks_the_plant_they_drive():
+    """Another controller's inputs drive the nominal plant: told them, the MPC's model predicts the
+    measurement (no innovation, no disturbance estimate); untold, it believes a load is acting."""
+    rng = np.random.default_rng(0)
+    a = math.exp(-1.0 / NOMINAL_PLANT.time_constant_s)
+    b = NOMINAL_PLANT.gain * (1.0 - a)
+    told, untold = LinearMPC(), LinearMPC()
+    pipeline, y = [0.0] * 30, 0.0
+    for _ in range(300):
+        told(y), untold(y)
+        u = float(rng.uniform(0.0, 200.0))
+        told.applied(u)
+        pipeline.append(u)
+        y = a * y + b * pipeline.pop(0)
+    assert abs(told._d) < 1e-9 and abs(told._y_model - y) < 1e-9 * max(1.0, abs(y))
+    assert abs(untold._d) > 1.0
+
+
+def test_the_heater_policy_tells_its_controller_the_action_mapped_as_the_env_maps_it():
+    class Recorder:
+        def applied(self, u):
+            self.u = u
+
+    policy = HeaterPolicy(Recorder(), heater_limits=(0.0, 200.0))
+    policy.applied(np.array([0.5]))
+    assert policy.controller.u == 150.0
+    policy.applied(np.array([1.5]))  # clipped to the box, as the env clips it
+    assert policy.controller.u == 200.0
