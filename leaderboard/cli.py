@@ -18,7 +18,7 @@ _PROG = "thermal-bench"
 #: Modules that add a subcommand of their own: each has ``add_command(subparsers)``, which adds
 #: its parser and sets ``func`` (``args -> exit code``). They import their optional extras lazily,
 #: so that ``thermal-bench --help`` works without them.
-_COMMAND_MODULES: tuple[str, ...] = ("leaderboard.cli_identify", "leaderboard.cli_lab", "hil.cli")
+_COMMAND_MODULES: tuple[str, ...] = ("leaderboard.cli_identify", "leaderboard.cli_lab", "hil.cli", "leaderboard.cli_clone")
 
 
 def _parse_gains(text: str | None) -> GainSet:

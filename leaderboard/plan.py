@@ -9,6 +9,7 @@ from thermal_env import MODES
 
 from .kinds import OBJECTIVES
 from .kinds.baseline import BaselineKind
+from .kinds.clone import CloneKind
 from .kinds.optimizer import OptimizerKind
 from .kinds.reference import ReferenceKind
 from .kinds.rl import RLKind
@@ -100,6 +101,7 @@ def build_specs(*, seeds: list[int], budget: int = 600, objective: str = "nomina
         specs += [RunSpec(BaselineKind.name, name, name, robust_scores=scored) for name in baseline_names()]
     if include_rl:
         specs += rl_specs(rl_seeds, rl_tiny, scored and not rl_tiny)  # tiny agents: a smoke run, 216 episodes each spared
+        specs += clone_specs(rl_seeds, rl_tiny, scored and not rl_tiny)
     return specs
 
 
@@ -115,6 +117,21 @@ def rl_specs(seeds: list[int], tiny: bool = False, robust_scores: bool = False) 
         specs += [RunSpec(RLKind.name, agent, f"{agent}@{budget}", seed, budget, options=options,
                           robust_scores=robust_scores and budget == budgets[-1])
                   for seed in seeds for budget in budgets]
+    return specs
+
+
+def clone_specs(seeds: list[int], tiny: bool = False, robust_scores: bool = False) -> list[RunSpec]:
+    """One run per DAgger clone of ``baselines.clone.CLONES`` and seed, labelled ``<clone>@<episodes>``
+    (the expert-labelled episodes of its training); scored on the robust track with ``robust_scores``."""
+    from baselines import clone
+
+    specs = []
+    for name in clone.CLONES:
+        recipe = clone.tiny(name) if tiny else clone.recipe(name)
+        episodes = recipe.lanes * recipe.iterations
+        options = (("tiny", True),) if tiny else ()
+        specs += [RunSpec(CloneKind.name, name, f"{name}@{episodes}", seed, episodes, options=options,
+                          robust_scores=robust_scores) for seed in seeds]
     return specs
 
 

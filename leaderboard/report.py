@@ -60,7 +60,8 @@ def write_report(records: list[RunRecord], out: Path, config: dict) -> dict[str,
     known.to_csv(out / "best_known.csv", index=False)
     best = known.set_index("objective")["best_known_cost"].to_dict() if len(known) else {}
     runs = every_run[every_run["track"].isin(("main", "beta", "elite"))]
-    paired = pd.concat([comparisons(runs), comparisons(runs, kind=RLKind.name)], ignore_index=True)
+    paired = pd.concat([comparisons(runs), comparisons(runs, kind=RLKind.name), comparisons(runs, kind="clone")],
+                       ignore_index=True)
     tables = {mode: mode_table(runs, mode, paired=paired, best_known_cost=best.get(mode, np.nan)) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)
 

@@ -44,7 +44,7 @@ __all__ = ["rl_section", "rl_robust_comparisons", "rl_curves", "rl_figures", "tr
 
 def _rl(every_run: pd.DataFrame) -> pd.DataFrame:
     runs = main_experiment(every_run)
-    return runs[(runs["kind"] == RLKind.name) & (runs["status"] == "ok")]
+    return runs[runs["kind"].isin((RLKind.name, "clone")) & (runs["status"] == "ok")]  # the cloned bounds beside the agents
 
 
 def _agent_and_budget(label: str) -> tuple[str, int]:
@@ -66,7 +66,7 @@ def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> 
     ref = scored[(scored["track"] == "robust") & (scored["controller"] == reference)].set_index("seed")["robust_test_mean"]
     rows = [{"controller": controller,
              **robust_report.test_mean_cells(group.set_index("seed")["robust_test_mean"], ref, paired=False)}
-            for controller, group in scored[scored["kind"] == RLKind.name].groupby("controller")]
+            for controller, group in scored[scored["kind"].isin((RLKind.name, "clone"))].groupby("controller")]
     return robust_report.add_holm(pd.DataFrame(rows))
 
 

@@ -1,7 +1,7 @@
 """Run kinds: what each kind of leaderboard run computes, what its key covers, how it is shown.
 
-Built in: ``optimizer`` (:class:`~.optimizer.OptimizerKind`), ``baseline``, ``reference`` and
-``rl``. A third-party package adds a kind through the entry-point group
+Built in: ``optimizer`` (:class:`~.optimizer.OptimizerKind`), ``baseline``, ``reference``,
+``rl`` and ``clone``. A third-party package adds a kind through the entry-point group
 ``thermal_fopdt_bench.run_kinds``:
 
 .. code-block:: toml
@@ -20,6 +20,7 @@ from importlib.metadata import entry_points
 
 from .base import PROJECT_PACKAGES, RESPONSE_MODES, RunContext, RunKind
 from .baseline import BaselineKind
+from .clone import CloneKind
 from .optimizer import OBJECTIVES, OptimizerKind, objective_function, objective_scenarios
 from .reference import ReferenceKind
 from .rl import RLKind
@@ -29,7 +30,8 @@ __all__ = ["RunKind", "RunContext", "get", "available", "ENTRY_POINT_GROUP", "OB
 
 ENTRY_POINT_GROUP = "thermal_fopdt_bench.run_kinds"
 
-_BUILTIN: dict[str, RunKind] = {kind.name: kind for kind in (OptimizerKind(), BaselineKind(), ReferenceKind(), RLKind())}
+_BUILTIN: dict[str, RunKind] = {kind.name: kind for kind in (OptimizerKind(), BaselineKind(), ReferenceKind(), RLKind(),
+                                                               CloneKind())}
 
 
 @functools.cache  # once per process: scanning the installed distributions takes milliseconds
