@@ -94,11 +94,11 @@ class CloneRecipe:
     env_id: str
     seed: int
     lanes: int = 32
-    iterations: int = 8
+    iterations: int = 6
     beta_decay: float = 0.5
     noise_levels: tuple[float, ...] = (0.0, 0.01, 0.03, 0.1)
-    epochs: int = 30
-    batch_size: int = 512
+    epochs: int = 20
+    batch_size: int = 1024
     learning_rate: float = 1e-3
     final_learning_rate: float = 1e-5
     policy_kwargs: dict = field(default_factory=dict)  # the PPO entry's: net_arch, log_std_init
@@ -154,8 +154,16 @@ def recipe(name: str, seed: int = 0, **overrides) -> CloneRecipe:
     expert, env_id = CLONES[name]
     policy_kwargs = dict(read_hyperparams("ppo", env_id).get("policy_kwargs", {}))
     gains = tuple(float(g) for g in EXPERT_GAINS.to_array()) if expert == "fuzzy" else ()
-    return CloneRecipe(name, expert, env_id, int(seed), policy_kwargs=policy_kwargs, expert_gains=gains,
-                       **overrides)
+    settings = {**_SETTINGS[expert], **overrides}
+    return CloneRecipe(name, expert, env_id, int(seed), policy_kwargs=policy_kwargs, expert_gains=gains, **settings)
+
+
+#: Per expert, the fit of each iteration. The MPC's steady state needs the heater command to about
+#: 0.1 unit (an offset of 0.01 degC held for 900 s is 3 % of the ITAE floor): with 20 epochs of
+#: 1 024 its seed-0 clone ended at 1.2x the floor after three iterations, with 30 of 512 at 1.03x.
+#: The fuzzy expert's corrections fit at the cheaper setting (wide gains, seed 0: 1.11x after two
+#: iterations, at its expert's cost).
+_SETTINGS: dict[str, dict] = {"mpc": {"epochs": 30, "batch_size": 512}, "fuzzy": {"epochs": 20, "batch_size": 1024}}
 
 
 def tiny(name: str, seed: int = 0) -> CloneRecipe:

@@ -52,11 +52,12 @@ def cmd_train_clone(args: argparse.Namespace) -> int:
     make = clone.tiny if args.tiny else clone.recipe
     recipes = [make(name, seed) for name in names for seed in _seeds(args.seeds)]
     root = Path(args.out)
-    reasons = {r: ("--retrain" if args.retrain else clone.why_not_cached(r, root)) for r in recipes}
-    todo = [r for r in recipes if reasons[r]]
+    # recipes hold a dict (policy_kwargs): keyed by position, not hashed
+    reasons = [("--retrain" if args.retrain else clone.why_not_cached(r, root)) for r in recipes]
+    todo = [r for r, why in zip(recipes, reasons, strict=True) if why]
     if args.dry_run:
-        rows = [{"clone": r.name, "seed": r.seed, "action": "train" if reasons[r] else "reuse", "why": reasons[r]}
-                for r in recipes]
+        rows = [{"clone": r.name, "seed": r.seed, "action": "train" if why else "reuse", "why": why}
+                for r, why in zip(recipes, reasons, strict=True)]
         if args.json:
             print(json.dumps(rows, indent=2))
         else:
@@ -69,12 +70,13 @@ def cmd_train_clone(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("thermal-bench train-clone: interrupted; the clones finished so far are saved", flush=True)
         return 130
-    trained = dict(zip(todo, infos, strict=True))
+    trained = {(r.name, r.seed): info for r, info in zip(todo, infos, strict=True)}
     rows = []
     for r in recipes:
-        info = trained.get(r) or json.loads((clone.clone_dir(r, root) / "training.json").read_text())
+        info = trained.get((r.name, r.seed)) or json.loads((clone.clone_dir(r, root) / "training.json").read_text())
         last = info["curve"][-1]
-        rows.append({"clone": r.name, "seed": r.seed, "trained": r in trained, "train_seconds": info["train_seconds"],
+        rows.append({"clone": r.name, "seed": r.seed, "trained": (r.name, r.seed) in trained,
+                     "train_seconds": info["train_seconds"],
                      "nominal_cost": last["cost"], "itae_over_floor": last["itae_over_floor"],
                      "expert_cost": info["expert_cost"], "clip_fraction": info["clip_fraction"]})
     if args.json:
