@@ -396,7 +396,7 @@ def dagger(r: CloneRecipe, progress: bool = False) -> tuple[object, object, dict
     from baselines.rl import evaluate_agent
 
     _require_sb3()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     rng = np.random.default_rng([r.seed, 20110411])  # DAgger's mixture and the lanes' noise
     venv = gym.make_vec("ThermalFOPDT-v0", num_envs=r.lanes, vectorization_mode="vector_entry_point",
                         config=r.env_config)
@@ -424,7 +424,9 @@ def dagger(r: CloneRecipe, progress: bool = False) -> tuple[object, object, dict
             print(f"  {r.name} seed {r.seed} iteration {i}: beta {beta:.3g}, {len(x):,} samples, loss {loss:.3g}, "
                   f"nominal cost {metrics['cost']:,.0f} ({point['itae_over_floor']:.3f}x the ITAE floor)", flush=True)
     venv.close()
-    info = {"train_seconds": time.perf_counter() - start, "samples": int(sum(len(s) for s in states)),
+    # the CPU time too: on a shared machine the wall time says more about the neighbours than the training
+    info = {"train_seconds": time.perf_counter() - start, "cpu_seconds": time.process_time() - cpu_start,
+            "samples": int(sum(len(s) for s in states)),
             "expert_cost": curve[0]["expert_cost"], "clip_fraction": (expert.clipped / max(1, expert.labels)).tolist(),
             "curve": curve}
     return policy, normalizer, info
