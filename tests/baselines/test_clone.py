@@ -172,3 +172,30 @@ def test_the_clone_runs_key_changes_with_the_clones_code_and_not_with_its_docstr
     assert spec.key() == before and clone.recipe("clone_mpc_heater").digest() == digest
     edit("baselines.clone", "\ndef recipe(", "\nUNUSED = 1\n\n\ndef recipe(")
     assert spec.key() != before and clone.recipe("clone_mpc_heater").digest() != digest
+
+
+def test_the_leaderboard_plans_every_clone_and_seed_beside_the_rl_agents():
+    from leaderboard import plan
+
+    specs = plan.clone_specs([0, 1, 2, 3, 4], robust_scores=True)
+    assert len(specs) == 3 * 5 and all(s.kind == "clone" and s.robust_scores and s.track == "main" for s in specs)
+    r = clone.recipe("clone_mpc_heater")
+    assert {s.label for s in specs if s.name == "clone_mpc_heater"} == {f"clone_mpc_heater@{r.lanes * r.iterations}"}
+    tiny = plan.clone_specs([0], tiny=True)
+    assert all(dict(s.options) == {"tiny": True} and not s.robust_scores for s in tiny)
+    with_rl = plan.build_specs(seeds=[0], budget=40, optimizer_names=["pso"], include_baselines=False, include_beta=False,
+                               include_elite=False, include_references=False, rl_seeds=[0])
+    assert {s.kind for s in with_rl} == {"optimizer", "rl", "clone"}
+    without = plan.build_specs(seeds=[0], budget=40, optimizer_names=["pso"], include_baselines=False, include_rl=False,
+                               include_beta=False, include_elite=False, include_references=False)
+    assert "clone" not in {s.kind for s in without}
+
+
+def test_train_clone_dry_run_names_what_it_would_train(tmp_path, capsys):
+    from leaderboard.cli import main
+
+    assert main(["train-clone", "--dry-run", "--seeds", "1", "--clones", "clone_mpc_heater", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "clone_mpc_heater seed 0: train (not saved in" in out and "0 of 1 clones reused, 1 to train" in out
+    assert main(["train-clone", "--dry-run", "--clones", "clone_lqr"]) == 2
+    assert "--clones: unknown ['clone_lqr']" in capsys.readouterr().err
