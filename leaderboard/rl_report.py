@@ -103,7 +103,11 @@ def rl_section(results: Results, paired: pd.DataFrame, reference: str = "lmpso")
         robust = group[group["mode"] == "nominal"]["robust_test_mean"].dropna().to_numpy()
         cells.append(values_cell(robust) if robust.size else "-")
         rows.append(cells)
-    md = ["## RL agents", "", _protocol_text(ref, rl), "", markdown_table(headers, rows), "",
+    clones = ("", "Rows `clone_*` are the cloned bounds (`baselines/clone.py`, docs/baselines.md \"Cloned bounds\"): the "
+              "agents' network on the agents' observation, trained by DAgger to imitate the MPC (heater) or the "
+              "best-known tuned fuzzy PID (gains); their episodes are the expert-labelled DAgger episodes, n their "
+              "seeds.") if (rl["kind"] == "clone").any() else ()
+    md = ["## RL agents", "", _protocol_text(ref, rl), *clones, "", markdown_table(headers, rows), "",
           comparison_note(tests, reference), ""]
     md += _training_lines(results) + _robust_lines(every_run, reference)
     return md
