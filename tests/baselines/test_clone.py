@@ -199,3 +199,31 @@ def test_train_clone_dry_run_names_what_it_would_train(tmp_path, capsys):
     assert "clone_mpc_heater seed 0: train (not saved in" in out and "0 of 1 clones reused, 1 to train" in out
     assert main(["train-clone", "--dry-run", "--clones", "clone_lqr"]) == 2
     assert "--clones: unknown ['clone_lqr']" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_key_covers_every_module_a_clone_run_executes(tiny_clone, monkeypatch):
+    from leaderboard import robust, runner
+    from leaderboard.records import RunSpec
+    from tests.leaderboard.test_keys import _allowed_files, _traced_files
+    from thermal_env import scenario_family
+
+    small = tuple(scenario_family("perturbed", 2, 5))
+    monkeypatch.setattr(robust, "training_set", lambda: small[:1])
+    monkeypatch.setattr(robust, "test_set", lambda: small)
+    r, root, _ = tiny_clone
+    spec = RunSpec("clone", r.name, f"{r.name}@8", r.seed, 8, options=(("tiny", True),), robust_scores=True)
+    context, kind = runner.context_for(root), spec.run_kind
+    executed = _traced_files(lambda: kind.perform(spec, context))
+    assert executed and executed <= _allowed_files(spec), sorted(map(str, executed - _allowed_files(spec)))
+
+
+def test_the_committed_clones_are_saved_for_this_checkout():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "results" / "rl"
+    if not (root / "clone_mpc_heater").is_dir():
+        pytest.skip("no committed clones in this checkout")
+    for name in clone.CLONES:
+        for seed in clone.SEEDS:
+            assert clone.why_not_cached(clone.recipe(name, seed), root) == "", (name, seed)
