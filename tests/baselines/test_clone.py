@@ -227,3 +227,24 @@ def test_the_committed_clones_are_saved_for_this_checkout():
     for name in clone.CLONES:
         for seed in clone.SEEDS:
             assert clone.why_not_cached(clone.recipe(name, seed), root) == "", (name, seed)
+
+
+@pytest.mark.slow
+def test_the_rl_section_lists_the_clones_beside_the_agents(tiny_clone, tmp_path):
+    import pandas as pd
+
+    from leaderboard import rl_report, runner
+    from leaderboard.records import RunSpec
+    from leaderboard.results import Results
+    from leaderboard.store import RunStore
+    from leaderboard.tables import comparisons
+
+    r, root, _ = tiny_clone
+    specs = [RunSpec("optimizer", "lmpso", "lmpso", seed, 20) for seed in (0, 1)]
+    specs.append(RunSpec("clone", r.name, f"{r.name}@8", r.seed, 8, options=(("tiny", True),)))
+    outcome = runner.run_all(specs, RunStore(tmp_path / "store"), rl_dir=str(root), progress=False)
+    results = Results.of(outcome.records)
+    paired = pd.concat([comparisons(results.runs), comparisons(results.runs, kind="clone")], ignore_index=True)
+    md = "\n".join(rl_report.rl_section(results, paired))
+    assert "## RL agents" in md and "Rows `clone_*` are the cloned bounds" in md
+    assert "| clone_fuzzy_gains_residual | 8 | 1 |" in md
