@@ -47,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{row['clone']} seed {row['seed']}{'' if row['current'] else ' (stale key)'}: "
               f"ITAE/floor by iteration {row['curve']}; {modes}; {row['train_seconds']:.0f} s wall, "
               f"{row['cpu_seconds']:.0f} s CPU; expert {row['expert_cost']:,.0f}; clipped {row['clip_fraction']}")
+    for name, (expert, _) in clone.CLONES.items():
+        cells = [f"{m} {c:,.0f} ({x:.3f}x)" for m, (c, x) in _expert_in_env(name, floors).items()]
+        print(f"{name}'s expert ({expert}) in the agent's env: {', '.join(cells)}")
     for name in clone.CLONES:
         of = [row for row in rows if row["clone"] == name]
         if of:
@@ -54,6 +57,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: nominal ITAE / floor median {np.median(nominal):.3f} [{nominal.min():.3f}, {nominal.max():.3f}] "
                   f"over {len(of)} seeds; CPU s median {np.median([row['cpu_seconds'] for row in of]):.0f}")
     return 0
+
+
+def _expert_in_env(name: str, floors: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """The clone's expert driving the agent's env itself (1 s decisions; the fuzzy expert clipped to
+    the agent's box): its cost and ITAE / floor in every mode."""
+    from baselines import clone
+    from baselines.model_based import reference_policy
+    from thermal_env import evaluate_policy
+
+    r = clone.recipe(name)
+    fuzzy = clone.make_expert(r) if r.expert == "fuzzy" else None
+    out = {}
+    for mode in floors:
+        policy = reference_policy("mpc")[0] if fuzzy is None else (lambda obs: fuzzy.label(np.asarray(obs)[None])[0])
+        metrics = evaluate_policy(policy, mode, config=r.env_config)
+        out[mode] = (metrics["cost"], metrics["itae"] / floors[mode])
+    return out
 
 
 if __name__ == "__main__":
