@@ -36,12 +36,20 @@ _HEATER_LABEL = "heater command u (heater units, 0-200)"
 
 
 def display_name(controller: str) -> str:
-    """``controller``'s name in the figures (the label itself for unknown ones); an RL label
-    ``agent@B`` reads "agent, B episodes"."""
+    """``controller``'s name in the figures and the report (the label itself for unknown ones).
+
+    An RL label ``agent@B`` reads "agent, B episodes"; a variant ``name[options]`` (the Levy-index
+    and elite-pool runs) reads as its base's display name with the options in brackets.
+    """
     agent, _, budget = controller.partition("@")
     if budget:
         return f"{DISPLAY_NAMES.get(agent, agent)}, {budget} episodes"
-    return DISPLAY_NAMES.get(controller, controller)
+    if controller in DISPLAY_NAMES:
+        return DISPLAY_NAMES[controller]
+    base, bracket, options = controller.partition("[")
+    if bracket and options.endswith("]") and base in DISPLAY_NAMES:
+        return f"{DISPLAY_NAMES[base]} [{options[:-1].replace(',', ', ')}]"
+    return controller
 
 
 def _figure(*grid, figsize, **kwargs):
@@ -61,18 +69,49 @@ def _band(ax, x, runs: np.ndarray, color, label: str, **style) -> None:
     ax.fill_between(x, q1, q3, color=color, alpha=0.15)
 
 
-def convergence(histories: dict[str, np.ndarray], path: Path, floor: float) -> None:
-    """Median best-so-far cost vs evaluations, with the interquartile band, per optimiser."""
-    fig, ax = _figure(figsize=(7.5, 4.5))
-    for i, (label, runs) in enumerate(sorted(histories.items())):
-        _band(ax, np.arange(1, runs.shape[1] + 1), runs, f"C{i % 10}", f"{display_name(label)} (n={runs.shape[0]})",
-              lw=2 if label == "lmpso" else 1.2, ls="-" if i < 10 else "--")
-    ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
-    ax.set_yscale("log")
-    ax.set_xlabel("objective evaluations")
-    ax.set_ylabel(f"best-so-far nominal {_COST_LABEL}", fontsize=8)
-    ax.set_title("Convergence: median and interquartile range over seeds")
-    ax.legend(fontsize=8, ncol=2)
+#: Line styles that, with the ten default colours, keep up to 40 series apart in print and in grey.
+_LINE_STYLES = ("-", "--", "-.", (0, (1, 1)))
+
+
+def _series_styles(labels: list[str]) -> dict[str, dict]:
+    """A distinct colour and line style per label, in the order given (the best first)."""
+    return {label: {"color": f"C{i % 10}", "ls": _LINE_STYLES[i % len(_LINE_STYLES)]} for i, label in enumerate(labels)}
+
+
+def convergence(histories: dict[str, np.ndarray], path: Path, floor: float, leaders: int = 4) -> None:
+    """Median best-so-far cost vs evaluations per optimiser (left, log axis), and a zoom on the
+    last half of the budget (right, linear axis) with the interquartile bands of the ``leaders``
+    best optimisers by final median; the legend lists the optimisers best first."""
+    order = sorted(histories, key=lambda k: (float(np.median(histories[k][:, -1])), k))
+    styles = _series_styles(order)
+    fig, (whole, zoom) = _figure(1, 2, figsize=(12.5, 5.2), width_ratios=(1, 1))
+    budget = max(runs.shape[1] for runs in histories.values())
+    start = budget // 2
+    low, high = np.inf, -np.inf
+    for rank, label in enumerate(order):
+        runs = histories[label]
+        x = np.arange(1, runs.shape[1] + 1)
+        median = np.median(runs, axis=0)
+        name = f"{display_name(label)} (n={runs.shape[0]}): {median[-1]:,.0f}"
+        whole.plot(x, median, lw=1.4, label=name, **styles[label])
+        zoom.plot(x[start:], median[start:], lw=1.8 if rank < leaders else 1.0, **styles[label])
+        if rank < leaders:
+            q1, q3 = np.quantile(runs[:, start:], [0.25, 0.75], axis=0)
+            zoom.fill_between(x[start:], q1, q3, color=styles[label]["color"], alpha=0.09, lw=0)
+            low, high = min(low, q1.min()), max(high, median[start:].max())
+    whole.axhline(floor, color="k", ls=":", lw=1, label=f"physical floor (ITAE): {floor:,.0f}")
+    for ax in (whole, zoom):
+        ax.set_xlabel("objective evaluations")
+    whole.set_yscale("log")
+    whole.set_ylabel(f"best-so-far nominal {_COST_LABEL}", fontsize=8)
+    whole.set_title("Median over seeds, every optimiser", fontsize=10)
+    whole.legend(fontsize=7, title="median final cost, best first", title_fontsize=7)
+    margin = 0.05 * (high - low)
+    zoom.set_ylim(low - margin, high + margin)
+    zoom.set_xlim(start, budget)
+    zoom.set_title(f"Zoom on the last half: the {leaders} best medians with their interquartile bands", fontsize=10)
+    zoom.ticklabel_format(axis="y", style="plain")
+    zoom.yaxis.set_major_formatter("{x:,.0f}")
     _save(fig, path)
 
 
@@ -144,15 +183,30 @@ def responses(schemes: dict[str, np.ndarray | dict], mode, path: Path, title: st
     _save(fig, path)
 
 
-def test_cost_distributions(costs: dict[str, np.ndarray], order: list[str], path: Path) -> None:
-    """Box plots of each entry's test-set costs (its median run's 200 scenarios), best on top."""
+def _box_legend(ax, extra: list | None = None, **kwargs) -> None:
+    """A legend for matplotlib's default box plot (median line, mean marker, fliers) and ``extra`` handles."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="C1", label="median (line), quartiles (box), 1.5 IQR (whiskers)"),
+               Line2D([], [], color="C2", marker="^", ls="", label="mean"),
+               Line2D([], [], color="k", marker="o", mfc="none", ls="", label="beyond the whiskers")]
+    ax.legend(handles=handles + (extra or []), fontsize=7, **kwargs)
+
+
+def test_cost_distributions(costs: dict[str, np.ndarray], order: list[str], path: Path,
+                            names: dict[str, str] | None = None) -> None:
+    """Box plots of each entry's test-set costs (its median run's 200 scenarios), best on top;
+    ``names`` maps an entry to its display name (the entry itself where missing)."""
     order = [k for k in order if k in costs][::-1]
+    names = names or {}
     fig, ax = _figure(figsize=(8.0, 0.28 * len(order) + 1.6))
-    ax.boxplot([costs[k] for k in order], tick_labels=order, showmeans=True, orientation="horizontal")
+    ax.boxplot([costs[k] for k in order], tick_labels=[names.get(k, k) for k in order], showmeans=True,
+               orientation="horizontal")
     ax.set_xscale("log")
     ax.set_xlabel(f"test-set {_COST_LABEL}", fontsize=8)
-    ax.set_title("Held-out test set (200 perturbed plants): each controller's median run", fontsize=10)
     ax.tick_params(axis="y", labelsize=7)
+    _box_legend(ax, loc="upper right")  # the top rows' boxes and fliers end below 2e6
+    ax.set_title("Held-out test set (200 perturbed plants): each controller's median run", fontsize=10)
     _save(fig, path)
 
 
@@ -229,11 +283,16 @@ def gain_landing(gains: dict[str, np.ndarray], lower: np.ndarray, upper: np.ndar
 
 def critical_difference(ranks, significance, path: Path, title: str) -> None:
     """Critical-difference diagram: mean ranks, with a bar joining optimisers the Nemenyi test
-    cannot tell apart at 5 % (``scikit_posthocs.critical_difference_diagram``)."""
+    cannot tell apart at 5 % (``scikit_posthocs.critical_difference_diagram``), by display name."""
+    import pandas as pd
     import scikit_posthocs
 
-    fig, ax = _figure(figsize=(7.5, 2.8))
-    scikit_posthocs.critical_difference_diagram(ranks, significance, ax=ax)
+    ranks = pd.Series(ranks)
+    ranks.index = [display_name(k) for k in ranks.index]
+    significance = significance.rename(index=display_name, columns=display_name)
+    fig, ax = _figure(figsize=(8.5, 2.9))
+    scikit_posthocs.critical_difference_diagram(ranks, significance, ax=ax, label_fmt_left="{label} ({rank:.1f})",
+                                                label_fmt_right="({rank:.1f}) {label}")
     ax.set_title(title)
     _save(fig, path)
 
@@ -242,29 +301,40 @@ def episodes_axis(optimisers: dict[str, list[np.ndarray]], agents: dict[str, tup
                   floor: float, rule: tuple[str, float] | None = None) -> None:
     """Optimisers and RL agents on one axis of episodes: median and IQR of each optimiser's
     best-so-far cost against evaluations (one list entry per track: the paper's budget, then the
-    long one) and of each agent's deterministic nominal cost against training episodes."""
-    fig, ax = _figure(figsize=(8.5, 5))
+    long one) and of each agent's deterministic nominal cost against training episodes.
+
+    The episode axis is symmetric-logarithmic (linear below 1), so that the untrained policies
+    (episode 0) keep their place; the optimisers' medians are drawn widest first, with a marker
+    each, so that a curve that coincides with another still shows as its rim; the legend sits
+    outside the axes.
+    """
+    fig, ax = _figure(figsize=(12, 5.6))
+    markers = "sDv^"
     for i, (label, tracks) in enumerate(optimisers.items()):
         for j, runs in enumerate(tracks):
             start = 1 if j == 0 else tracks[j - 1].shape[1] + 1
             evals = np.arange(1, runs.shape[1] + 1)
             keep = evals >= start
             budget = f", {runs.shape[1]:,}-evaluation runs" if j else ""
-            _band(ax, evals[keep], runs[:, keep], f"C{i}", f"{display_name(label)}{budget} (n={runs.shape[0]})",
-                  lw=1.6, ls="-" if j == 0 else "--")
+            q1, med, q3 = np.quantile(runs[:, keep], [0.25, 0.5, 0.75], axis=0)
+            marks = np.unique(np.geomspace(1, keep.sum(), 9).astype(int) - 1)
+            ax.plot(evals[keep], med, color=f"C{i}", ls="-" if j == 0 else "--", lw=1.2 + 1.1 * (len(optimisers) - i - 1),
+                    alpha=0.9, marker=markers[i % len(markers)], markevery=list(marks), ms=5, zorder=2 + i,
+                    label=f"{display_name(label)}{budget} (n={runs.shape[0]})")
+            ax.fill_between(evals[keep], q1, q3, color=f"C{i}", alpha=0.06, lw=0)
     for i, (label, (episodes, costs)) in enumerate(agents.items(), start=len(optimisers)):
-        shown = episodes > 0  # the untrained policy has no place on a log axis
-        _band(ax, episodes[shown], costs[:, shown], f"C{i % 10}", f"{display_name(label)} (n={costs.shape[0]})",
-              lw=1.4, marker="o", ms=3)
+        _band(ax, episodes, costs, f"C{i % 10}", f"{display_name(label)} (n={costs.shape[0]})", lw=1.4, marker="o",
+              ms=4, zorder=10)
     ax.axhline(floor, color="k", ls=":", label="physical floor (ITAE)")
     if rule is not None:
         ax.axhline(rule[1], color="0.5", ls="-.", label=f"{display_name(rule[0])} (no episodes)")
-    ax.set_xscale("log")
+    ax.set_xscale("symlog", linthresh=1, linscale=0.6)
+    ax.set_xlim(-0.15, None)
     ax.set_yscale("log")
-    ax.set_xlabel("episodes: objective evaluations (optimisers), training episodes (RL agents)")
+    ax.set_xlabel("episodes: objective evaluations (optimisers), training episodes (RL agents; 0 = untrained)")
     ax.set_ylabel(f"nominal {_COST_LABEL}", fontsize=8)
     ax.set_title("Optimisers and RL agents on one axis of episodes (median and IQR over seeds)", fontsize=10)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     _save(fig, path)
 
 

@@ -217,8 +217,9 @@ def robust_figures(results, table: pd.DataFrame, out: Path) -> dict[str, Path]:
     scored = scored_runs(every_run)
     test_costs = results.test_costs()
     files = {"robust_test_costs": out / "robust_test_costs.png"}
+    names = {e: plots.display_name(c) + e[len(c):] for e, c in zip(table["entry"], table["controller"], strict=True)}
     plots.test_cost_distributions(_median_test_costs(scored, test_costs), table["entry"].tolist(),
-                                  files["robust_test_costs"])
+                                  files["robust_test_costs"], names)
     fuzzy = scored[scored["kind"] == OptimizerKind.name]
     robust_runs, nominal_runs = fuzzy[fuzzy["track"] == "robust"], fuzzy[fuzzy["track"] == "main"]
     if robust_runs.empty or nominal_runs.empty:
