@@ -316,18 +316,19 @@ def elite_kruskal() -> list[float]:
 
 #: Numbers that are no statements in any doc: headings' section numbers, markdown table rules.
 COMMON = [r"^#{1,6} [^\n]*"]
-M = r"(?:measured|timed|run|rerun)[^.]*?2026-12-1\d"  # a measurement sentence names its date
 EXEMPT: list[Exempt] = [
     *[Exempt(path, pattern, "a heading") for path in DOCS for pattern in COMMON],
     # docs/benchmark.md
     Exempt(BENCH, section("ThermalFOPDT-v0 as implemented"), "the source's citation and the version name"),
     Exempt(BENCH, section("1. Plant"), "definition (SPEC's plant) and the tolerances of the tests that check it"),
     Exempt(BENCH, section("2. Modes"), "definition (SPEC's modes)"),
-    Exempt(BENCH, section("The loop around the plant"), "definition; its one timing is dated (" + M + ")"),
+    Exempt(BENCH, section("The loop around the plant"), "definition; its one timing is dated (timed by hand on 2026-12-16)"),
     Exempt(BENCH, r"The robust track of the leaderboard.*?fill the kernel's lanes; timed by hand on 2026-12-15[^)]*\)\.",
            "the robust track's definition, a test tolerance, a dated timing"),
     Exempt(BENCH, section("Scenario families"), "definition of the families (the checked sentences are checks)"),
-    Exempt(BENCH, section("3. Fuzzy inference F"), "definition, and the accuracy of the table that the tests bound"),
+    Exempt(BENCH, section("3. Fuzzy inference F"),
+           "definition; the table's accuracy and speed are a one-off analysis written on 2026-12-14 (no committed "
+           "data holds it; the tests enforce the 1e-3 bound on 24 000 random inputs)"),
     Exempt(BENCH, section("4. Controller"), "definition (SPEC's law)"),
     Exempt(BENCH, section("The controller to take away"), "definition; the one timing is dated"),
     Exempt(BENCH, r"`benchmarks/bench_derivative_filter\.py` measures what it buys \(run on 2026-12-16\).*?"
