@@ -25,8 +25,13 @@ PAPER_TABLE = {
 SCHEMES = {"A": "ziegler_nichols", "B": "empirical_fuzzy", "C": "pso", "D": "ipso", "E": "lmpso"}
 
 
-def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
-    """Sentences saying which of the paper's claims hold here, with the numbers (``claims.py``'s rule)."""
+def claims(runs: pd.DataFrame, nominal: pd.DataFrame, tested: pd.DataFrame | None = None,
+           known: dict | None = None) -> list[str]:
+    """Sentences saying which of the paper's claims hold here, with the numbers (``claims.py``'s rule).
+
+    ``tested`` is ``claims.evaluate_claims(runs, known=known)`` if already computed (the
+    comparisons made then in ``known``, for the constriction PSO's family to reuse).
+    """
     from .claims import claims_lines, constriction_line, evaluate_claims
 
     med = nominal.set_index("controller")
@@ -38,8 +43,9 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
                    f"(order {order}; the paper's Table 3: LMPSO < IPSO < PSO in ITAE).")
     pairing = pairing_sentence(runs)
     out += [pairing] if pairing else []
-    known: dict = {}  # the comparisons made, for the constriction PSO's family to reuse
-    tested = evaluate_claims(runs, known=known)
+    if tested is None:
+        known = {}  # the comparisons made, for the constriction PSO's family to reuse
+        tested = evaluate_claims(runs, known=known)
     out += claims_lines(tested)
     out += constriction_line(runs, tested, known)
     if "lmpso" in med.index:
@@ -49,9 +55,10 @@ def claims(runs: pd.DataFrame, nominal: pd.DataFrame) -> list[str]:
     return out
 
 
-def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame, extra: list[str] = ()) -> list[str]:
+def claims_section(runs: pd.DataFrame, nominal: pd.DataFrame, extra: list[str] = (),
+                   tested: pd.DataFrame | None = None, known: dict | None = None) -> list[str]:
     """The leaderboard's section on the paper's claims; ``extra``: further lines (the robust track's)."""
-    lines = [*claims(runs, nominal), *extra]
+    lines = [*claims(runs, nominal, tested, known), *extra]
     return ["## What the paper claims, and what holds here", "", *[f"- {line}" for line in lines], ""]
 
 

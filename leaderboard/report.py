@@ -14,8 +14,9 @@ import pandas as pd
 
 from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
-from . import paper, plots, rl_report, robust_report, stats, targets, views
+from . import findings, paper, plots, rl_report, robust_report, stats, targets, views
 from .archive import write_archive
+from .claims import evaluate_claims
 from .kinds.baseline import BaselineKind
 from .kinds.optimizer import OptimizerKind
 from .kinds.rl import RLKind
@@ -78,12 +79,28 @@ def write_report(records: list[RunRecord], out: Path, config: dict) -> dict[str,
     robust_views = _robust_views(results, out, files)
     files.update(rl_report.rl_figures(results, out))
     robust_views["rl"] = rl_report.rl_section(results, paired)
+    comparisons_made: dict = {}  # the claims' comparisons, reused by the constriction PSO's family
+    tested = evaluate_claims(runs, known=comparisons_made)
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views, robust_views,
-                                                  every_run["config_hash"].nunique()))
+                                                  every_run["config_hash"].nunique(), (tested, comparisons_made)))
+    files["findings"] = _findings(every_run, runs, tables, tested, robust_views["frames"], config, out)
     from .html_report import write_html  # the interactive report; after leaderboard.md, whose claims head it
     files.update(write_html(results, tables, config, out))
     return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", "best_known": out / "best_known.csv",
             **files}
+
+
+def _findings(every_run: pd.DataFrame, runs: pd.DataFrame, tables: dict[str, pd.DataFrame], tested: pd.DataFrame,
+              robust: tuple[pd.DataFrame, pd.DataFrame], config: dict, out: Path) -> Path:
+    """``findings.md``: README's findings table, filled from the same frames as ``leaderboard.md``."""
+    budgets = {"main": config["budget"], "long": config.get("long_budget", 0)}
+    groups = views.budget_groups(every_run, config["objective"], budgets) if budgets["long"] else {}
+    long_table = views.long_budget_comparisons(every_run, config["objective"], budgets["long"]) if groups else pd.DataFrame()
+    rows = findings.findings_rows(runs, tables["nominal"], tested, robust, (groups, long_table, budgets)) \
+        if "nominal" in tables else []
+    path = out / "findings.md"
+    path.write_text(findings.findings_markdown(rows))
+    return path
 
 
 def _robust_views(results: Results, out: Path, files: dict[str, Path]) -> dict[str, list[str]]:
@@ -96,7 +113,7 @@ def _robust_views(results: Results, out: Path, files: dict[str, Path]) -> dict[s
         files["cost_vs_ms"] = out / "cost_vs_ms.png"
     if not table.empty:
         table.to_csv(out / "robust.csv", index=False)
-    return {"section": robust_report.robust_section(every_run, table, paired),
+    return {"frames": (table, paired), "section": robust_report.robust_section(every_run, table, paired),
             "claims": robust_report.robust_claim_lines(table, paired),
             "margins": robust_report.margins_section(every_run)}
 
@@ -206,10 +223,11 @@ def _cd_figure(runs: pd.DataFrame, out: Path) -> dict[str, Path]:
 
 
 def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict, files: dict[str, Path],
-              budget_views: list[str], robust_views: dict[str, list[str]], total_runs: int) -> str:
+              budget_views: list[str], robust_views: dict[str, list[str]], total_runs: int,
+              tested: tuple[pd.DataFrame, dict]) -> str:
     md = _header_section(runs, config, total_runs)
     if "nominal" in tables:
-        md += paper.claims_section(runs, tables["nominal"], robust_views["claims"])
+        md += paper.claims_section(runs, tables["nominal"], robust_views["claims"], *tested)
     for mode, table in tables.items():
         md += _mode_section(runs, mode, table)
     md += robust_views["rl"] + robust_views["section"] + robust_views["margins"] + budget_views

@@ -1,52 +1,72 @@
-"""Every number in README's findings comes from the committed results (or is a stated constant)."""
+"""README's findings are the leaderboard's generated table, and that table recomputes from the committed CSVs.
+
+The numbers of README's findings come from a template filled by the leaderboard
+(``leaderboard/findings.py`` writes ``results/findings.md``); README quotes the table between
+markers. The first test makes README's copy the generated text (a swapped median or a wrong p-value
+in README fails it); the second rebuilds every row from ``results/runs.csv`` and
+``results/leaderboard.csv`` with the same functions, so each number is checked in its context (its
+row, its controller, its statistic) against the committed data, not merely found somewhere.
+"""
 
 import re
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
+import pytest
+
+from leaderboard import findings
 
 ROOT = Path(__file__).parents[2]
-#: Numbers of the set-up and of the paper that the findings quote (not results).
-CONSTANTS = {
-    "0.65", "2.0", "1.5", "1.0", "1", "20", "30", "32", "95", "600",  # settings, seeds, budget, family, CI level
-    "42.5", "46.7", "1.33", "0.0111",  # the paper's claims; DEFAULT_GAINS' base PI
-}
+RESULTS = ROOT / "results"
 
 
-def _findings() -> str:
-    text = (ROOT / "README.md").read_text()
-    start = text.index("## What the leaderboard finds")
-    return text[start:text.index("\n## ", start)]  # up to the next section
+def _block(text: str) -> str:
+    start, end = text.find(findings.BEGIN), text.find(findings.END)
+    assert 0 <= start < end, f"no {findings.BEGIN} ... {findings.END} block"
+    return text[start:end + len(findings.END)]
 
 
-def _sourced() -> set[str]:
-    md = (ROOT / "results" / "leaderboard.md").read_text()
-    found = {token.replace(",", "").lstrip("-") for token in re.findall(r"-?\d[\d,]*(?:\.\d+)?", md)}
-    board = pd.read_csv(ROOT / "results" / "leaderboard.csv")
-    ipso = board[(board["mode"] == "nominal") & (board["controller"] == "ipso")].iloc[0]
-    runs = pd.read_csv(ROOT / "results" / "runs.csv")
-    nominal = runs[(runs["mode"] == "nominal") & (runs["track"] == "main")]
-    escape = nominal.groupby("controller")["stall_escape_rate"].median()
-    derived = [-ipso["diff_vs_ref_median"], -ipso["diff_vs_ref_high"], -ipso["diff_vs_ref_low"],
-               100 * ipso["p_beats_ref"], 100 * escape["lmpso"], 100 * escape["ipso"]]
-    found |= {f"{round(v):.0f}" for v in derived}
-    found |= {f"{ipso['posterior_better']:.2f}", f"{ipso['p_vs_ref']:.3f}", f"{ipso['p_vs_ref_holm']:.1f}"}
-    ratios = board[(board["mode"] == "nominal") & board["controller"].isin(["pso", "ipso", "lmpso", "cohen_coon"])]
-    found |= {f"{round(100 * (r - 1)):.0f}" for r in ratios["itae_floor_ratio"]}
-    floor = 77.5  # the settling-time floor, printed in leaderboard.md; the claimed times derived from it
-    found |= {f"{np.median(nominal[nominal.controller == c]['settling_time_s']) * (1 - f):.1f}"
-              for c, f in (("ipso", 0.425), ("pso", 0.467))} | {f"{floor}"}
-    return found
+def _readme_block() -> str:
+    return _block((ROOT / "README.md").read_text())
 
 
-def test_every_number_in_the_findings_is_in_the_results():
-    from thermal_env import DEFAULT_GAINS, evaluate_policy
+def _generated_block() -> str:
+    return _block((RESULTS / "findings.md").read_text())
 
-    sourced = _sourced()
-    base = evaluate_policy(lambda obs: np.zeros(3, dtype=np.float32), "nominal", action_type="gains",
-                           gains=DEFAULT_GAINS.to_array(), control_interval_s=1.0)["cost"]
-    sourced.add(f"{round(base):,}".replace(",", ""))
-    numbers = {n.strip() for n in re.findall(r"(?<![\w.])\d[\d  ]*(?:\.\d+)?", _findings())}
-    missing = [n for n in numbers if n not in CONSTANTS and n.replace(" ", "").replace(" ", "") not in sourced]
-    assert not missing, f"numbers in README's findings that results/ does not give: {sorted(missing)}"
+
+def test_readme_quotes_the_generated_findings():
+    assert _readme_block() == _generated_block(), (
+        "README's findings differ from results/findings.md: copy the table the leaderboard wrote")
+
+
+def test_the_findings_table_has_at_most_eight_rows():
+    rows = [line for line in _readme_block().splitlines() if line.startswith("| ")]
+    assert 2 <= len(rows) - 1 <= 8  # the header is a row too
+
+
+def test_a_swapped_median_or_a_wrong_p_value_is_caught():
+    block = _readme_block()
+    swapped = block.replace("IPSO 170,869", "IPSO @").replace("LMPSO 175,018", "LMPSO 170,869").replace("@", "175,018")
+    wrong_p = re.sub(r"Holm p 0\.306", "Holm p 0.030", block)
+    assert swapped != block and wrong_p != block  # the numbers quoted are there to be mutated
+    assert swapped != _generated_block() and wrong_p != _generated_block()
+
+
+@pytest.mark.slow
+def test_the_findings_recompute_from_the_committed_csvs():
+    from leaderboard import report, robust_report, views
+    from leaderboard.claims import evaluate_claims
+
+    every_run = pd.read_csv(RESULTS / "runs.csv", keep_default_na=False, na_values=["", "nan", "NaN"])
+    runs = every_run[every_run["track"].isin(("main", "beta", "elite"))]
+    board = pd.read_csv(RESULTS / "leaderboard.csv", keep_default_na=False, na_values=["", "nan", "NaN"])
+    nominal = board[board["mode"] == "nominal"].reset_index(drop=True)
+    table = robust_report.robust_table(every_run)
+    robust = (table, robust_report.robust_comparisons(every_run))
+    config = {"budget": 600, "objective": "nominal", "long_budget": 6000}
+    budgets = {"main": config["budget"], "long": config["long_budget"]}
+    groups = views.budget_groups(every_run, config["objective"], budgets)
+    long_table = views.long_budget_comparisons(every_run, config["objective"], budgets["long"])
+    rows = findings.findings_rows(runs, nominal, evaluate_claims(runs), robust, (groups, long_table, budgets))
+    assert _block(findings.findings_markdown(rows)) == _generated_block()
+    assert report.findings is findings  # the leaderboard writes the table with this module
