@@ -83,7 +83,9 @@ def rl_section(results: Results, paired: pd.DataFrame, reference: str = "lmpso")
     tests = comparison_tests(nominal_pairs[nominal_pairs.index.isin(rl["controller"])]) if len(paired) else ()
     against = comparison_headers(tests, reference)
     headers = ["agent", "episodes", "n", *[f"{m} cost" for m in MODES], "ITAE / floor",
-               f"nominal {against[1]}", against[0], against[3], "robust test mean"]
+               f"nominal {against[1]}", against[0], against[3], "nominal cost / MPC's", "runs below the MPC",
+               "robust test mean"]
+    mpc = _reference_cost(every_run, "mpc")
     rows = []
     labels = sorted(rl["controller"].unique(), key=lambda c: (_agent_and_budget(c)[0], _agent_and_budget(c)[1]))
     floor = physical_floor("nominal")["itae"]
@@ -100,13 +102,37 @@ def rl_section(results: Results, paired: pd.DataFrame, reference: str = "lmpso")
                       verdict_text(r["verdict"], r["posterior_worse"], r["posterior_rope"], r["posterior_better"])]
         else:
             cells += ["n/a", "n/a", "n/a"]
+        nominal_costs = group[group["mode"] == "nominal"]["cost"].to_numpy()
+        cells += ([f"{np.median(nominal_costs) / mpc:.2f}", f"{int((nominal_costs < mpc).sum())} of {len(nominal_costs)}"]
+                  if np.isfinite(mpc) else ["n/a", "n/a"])
         robust = group[group["mode"] == "nominal"]["robust_test_mean"].dropna().to_numpy()
         cells.append(values_cell(robust) if robust.size else "-")
         rows.append(cells)
     md = ["## RL agents", "", _protocol_text(ref, rl), "", markdown_table(headers, rows), "",
-          comparison_note(tests, reference), ""]
+          comparison_note(tests, reference) + _mpc_note(rl, mpc), ""]
     md += _training_lines(results) + _robust_lines(every_run, reference)
     return md
+
+
+def _reference_cost(every_run: pd.DataFrame, name: str) -> float:
+    """The nominal cost of the deterministic reference ``name`` (NaN if it has no run)."""
+    runs = main_experiment(every_run)
+    row = runs[(runs["controller"] == name) & (runs["mode"] == "nominal") & (runs["status"] == "ok")]
+    return float(row["cost"].iloc[0]) if len(row) else math.nan
+
+
+def _mpc_note(rl: pd.DataFrame, mpc: float) -> str:
+    if not np.isfinite(mpc):
+        return ""
+    n_agent = int(rl[rl["mode"] == "nominal"].groupby("controller")["seed"].nunique().max())
+    # the MPC is one deterministic run: against it only a sign test on the agent's runs is possible
+    sign_p = min(1.0, 2.0 * 0.5 ** n_agent)
+    text = (f" Against the MPC (one deterministic run, cost {fmt(mpc)}): the ratio of the agent's median nominal cost to "
+            "it and how many of its runs cost less")
+    if sign_p >= 0.05:
+        return text + (f"; with {n_agent} runs an exact two-sided sign test cannot reach 5 % (its smallest p, all runs "
+                       f"on one side, is {p_text(sign_p)}), so these are descriptive, not a test.")
+    return text + f" (an exact two-sided sign test on {n_agent} runs reaches p = {p_text(sign_p)} when all lie on one side)."
 
 
 def _protocol_text(ref: pd.DataFrame, rl: pd.DataFrame) -> str:
@@ -136,9 +162,10 @@ def _training_lines(results: Results) -> list[str]:
     parts = [f"{plots.display_name(a)} {int(r['episodes']):,} episodes in {r['seconds']:.0f} s ({r['rate']:,.0f} env "
              f"steps/s)" for a, r in per_agent.iterrows()]
     total = summary["train_seconds"].sum()
+    # the sum of the trainings' own times: core-minutes; the wall time of `train-rl --jobs 2` is
+    # not recorded per agent, so it is not derived here (docs/speed.md has a measured one)
     return [f"Training, measured (median per seed, one core each): {'; '.join(parts)}. All {len(summary)} trainings: "
-            f"{total / 60:.1f} core-minutes, {total / 120:.1f} minutes on this machine's two cores "
-            "(`thermal-bench train-rl --jobs 2`).", ""]
+            f"{total / 60:.1f} core-minutes (`thermal-bench train-rl --jobs 2` runs two at a time).", ""]
 
 
 def _robust_lines(every_run: pd.DataFrame, reference: str) -> list[str]:
