@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -12,27 +13,32 @@ from .env import ThermalFOPDTEnv
 from .env_config import EnvConfig, as_env_config
 from .evaluate import Trajectory
 from .loop import ScenarioLoops
+from .sb3_compat import as_action_function, as_observation_normalizer
 from .scenario import Scenario
 
 __all__ = ["evaluate_policy", "evaluate_policy_many", "simulate_policy"]
 
 
 def evaluate_policy(
-    policy: Callable[[Any], Any],
+    policy: Callable[[Any], Any] | Any,
     mode: str | Scenario = "nominal",
     *,
     config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
+    vec_normalize: str | os.PathLike | Any | None = None,
     **interface: Any,
 ) -> dict[str, float]:
     """Roll ``policy`` through one episode of ``ThermalFOPDT-v0``; the metrics of ``evaluate``.
 
     Parameters
     ----------
-    policy : callable
+    policy : callable or SB3 model
         ``policy(observation) -> action`` in the env's spaces (see ``ThermalFOPDTEnv``), or an
-        object with ``reset()`` (called before the episode) and ``__call__``: an RL agent's
-        ``predict``, a model-based controller, :class:`~thermal_env.FuzzyPIDPolicy`.
+        object with ``reset()`` (called before the episode) and ``__call__``: a model-based
+        controller, :class:`~thermal_env.FuzzyPIDPolicy`. Or stable-baselines3's conventions
+        (:func:`~thermal_env.sb3_compat.as_action_function`): a model (anything with
+        ``predict(obs, deterministic=True) -> (action, state)``, such as ``PPO``, ``SAC`` or
+        ``model.policy``) or its bound ``model.predict``, both called deterministically.
     mode : str or Scenario
         A mode name or any :class:`~thermal_env.Scenario`.
     config : EnvConfig or mapping, optional
@@ -42,6 +48,12 @@ def evaluate_policy(
         true temperature.
     seed : int or None
         Passed to ``env.reset``.
+    vec_normalize : str, os.PathLike, VecNormalize or None
+        The observation statistics the policy was trained with: the ``.pkl`` that
+        ``VecNormalize.save`` writes, or the ``VecNormalize`` itself. Its ``normalize_obs``, with
+        the statistics frozen as saved, is applied to each observation before the policy; the
+        metrics are the plant's as always (reward normalisation plays no part). The statistics
+        must have the env's observation shape.
     **interface
         Instead of ``config``, its fields as keywords (``action_type="heater"``,
         ``gains=...``, ``control_interval_s=...``, ``noise_std_c=...``, ``observation=...``,
@@ -52,6 +64,15 @@ def evaluate_policy(
     -------
     dict of str to float
         The keys of :func:`~thermal_env.metric_names` for ``mode``, as :func:`~thermal_env.evaluate`.
+
+    Notes
+    -----
+    Not SB3's ``stable_baselines3.common.evaluation.evaluate_policy(model, env)``, which returns
+    the mean and standard deviation of the episode return over ``n_eval_episodes`` episodes of
+    the env it is given, with that env's wrappers (a ``VecNormalize`` there normalises and may
+    keep updating its statistics). This one plays one deterministic episode of the benchmark's
+    mode and returns the benchmark's metrics and cost on the true temperature, with the
+    statistics frozen (docs/baselines.md, "Evaluating your own agent").
 
     Examples
     --------
@@ -64,35 +85,38 @@ def evaluate_policy(
     True
     """
     env = ThermalFOPDTEnv(mode=mode, config=config, **interface)
-    return _rollout(policy, env, seed)[0]
+    return _rollout(policy, env, seed, vec_normalize)[0]
 
 
 def simulate_policy(
-    policy: Callable[[Any], Any],
+    policy: Callable[[Any], Any] | Any,
     mode: str | Scenario = "nominal",
     *,
     config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
+    vec_normalize: str | os.PathLike | Any | None = None,
     **interface: Any,
 ) -> Trajectory:
     """Roll ``policy`` through one episode as :func:`evaluate_policy` does; its :class:`Trajectory`.
 
-    The arguments (``config`` or its fields as keywords, ``seed``) are :func:`evaluate_policy`'s;
+    The arguments (``policy``, ``config`` or its fields as keywords, ``seed``, ``vec_normalize``) are
+    :func:`evaluate_policy`'s;
     the trajectory holds every 0.1 s sample and the metrics, like :func:`~thermal_env.simulate`
     for a gain set.
     """
     env = ThermalFOPDTEnv(mode=mode, config=config, render_mode="rgb_array", **interface)
-    metrics, loop = _rollout(policy, env, seed)
+    metrics, loop = _rollout(policy, env, seed, vec_normalize)
     scenario = loop.scenario
     return Trajectory(t=np.arange(scenario.n_samples) * scenario.sample_time_s, metrics=metrics, **loop.trajectory())
 
 
 def evaluate_policy_many(
-    policy: Callable[[np.ndarray], Any],
+    policy: Callable[[np.ndarray], Any] | Any,
     modes,
     *,
     config: EnvConfig | Mapping[str, Any] | None = None,
     seed: int | None = 0,
+    vec_normalize: str | os.PathLike | Any | None = None,
     **interface: Any,
 ) -> list[dict[str, float]]:
     """Roll one batched ``policy`` through an episode of every mode at once; each episode's metrics.
@@ -105,15 +129,16 @@ def evaluate_policy_many(
 
     Parameters
     ----------
-    policy : callable
+    policy : callable or SB3 model
         ``policy(observations) -> actions`` on arrays: (n_modes, observation size) float32 to
-        (n_modes, action size). With ``reset()``, it is called before the episodes.
+        (n_modes, action size). With ``reset()``, it is called before the episodes. An SB3 model
+        or its ``predict`` as in :func:`evaluate_policy` (SB3's ``predict`` takes a batch).
     modes : sequence of str or Scenario
         The plants, at least one. With ``observation="markov"`` their dead times may differ only
         if ``markov_window_s`` fixes the observation's size.
-    config, seed, **interface
+    config, seed, vec_normalize, **interface
         As :func:`evaluate_policy`: one agent interface for every mode; ``seed`` seeds every
-        episode alike.
+        episode alike; ``vec_normalize`` normalises the batch of observations.
 
     Returns
     -------
@@ -123,8 +148,7 @@ def evaluate_policy_many(
     modes = list(modes)
     if not modes:
         raise ValueError("modes must hold at least one mode or Scenario")
-    if not callable(policy):
-        raise ValueError(f"policy must be callable (observations -> actions), got {policy!r}")
+    act = as_action_function(policy)
     config = as_env_config(config, **interface)
     # One single env per mode validates the arguments and defines that episode's spaces.
     envs = [ThermalFOPDTEnv(mode=mode, config=config) for mode in modes]
@@ -137,10 +161,9 @@ def evaluate_policy_many(
     if len(sizes) > 1:
         raise ValueError(f"the modes' Markov observations have sizes {sizes} (their dead times differ): "
                          "give markov_window_s to fix the size")
-    reset = getattr(policy, "reset", None)
-    if callable(reset):
-        reset()
-    return _lockstep(policy, envs, seed)
+    normalize = as_observation_normalizer(vec_normalize, envs[0].observation_space.shape)
+    _reset(policy)
+    return _lockstep(act if normalize is None else _normalized(act, normalize), envs, seed)
 
 
 def _lockstep(policy, envs: list[ThermalFOPDTEnv], seed) -> list[dict[str, float]]:
@@ -184,14 +207,27 @@ def _lockstep(policy, envs: list[ThermalFOPDTEnv], seed) -> list[dict[str, float
         obs = observe()
 
 
-def _rollout(policy, env: ThermalFOPDTEnv, seed):
-    if not callable(policy):
-        raise ValueError(f"policy must be callable (observation -> action), got {policy!r}")
+def _reset(policy) -> None:
     reset = getattr(policy, "reset", None)
     if callable(reset):
         reset()
+
+
+def _normalized(act: Callable[[np.ndarray], Any], normalize: Callable[[np.ndarray], np.ndarray]):
+    def normalized_act(obs: np.ndarray) -> Any:
+        return act(normalize(obs))
+
+    return normalized_act
+
+
+def _rollout(policy, env: ThermalFOPDTEnv, seed, vec_normalize=None):
+    act = as_action_function(policy)
+    normalize = as_observation_normalizer(vec_normalize, env.observation_space.shape)
+    if normalize is not None:
+        act = _normalized(act, normalize)
+    _reset(policy)
     obs, _ = env.reset(seed=seed)
     while True:
-        obs, _, terminated, truncated, info = env.step(policy(obs))
+        obs, _, terminated, truncated, info = env.step(act(obs))
         if terminated or truncated:
             return info["metrics"], env._loop  # the recording ClosedLoop, with render_mode
