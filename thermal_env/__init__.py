@@ -16,12 +16,13 @@ from .policy import FuzzyPIDPolicy
 from .process_file import dump_scenario, load_scenario
 from .rollout import evaluate_policy, evaluate_policy_many, simulate_policy
 from .scenario import COMPOSITE_PLANT, NOMINAL_PLANT, SCENARIOS, Drift, PlantParams, Scenario, as_scenario
-from .spec import MODES, N_SAMPLES, VERSION
+from .spec import MODES, VERSION
 
 __version__ = "0.1.0"
 
 if VERSION not in _gym.registry:
-    _gym.register(id=VERSION, entry_point="thermal_env.env:ThermalFOPDTEnv", max_episode_steps=N_SAMPLES,
+    # No TimeLimit: the env truncates at its horizon, and its spec's max_episode_steps follows the control interval.
+    _gym.register(id=VERSION, entry_point="thermal_env.env:ThermalFOPDTEnv",
                   vector_entry_point="thermal_env.vector:ThermalFOPDTVectorEnv")
 
 __all__ = [

@@ -132,10 +132,12 @@ class ThermalFOPDTEnv(gym.Env):
     (10 000 samples) is reached; it never terminates. The final step's ``info``
     holds ``info["metrics"]``: the metrics of ``thermal_env.evaluate`` computed on
     the true (noise-free) 0.1 s samples (a scenario's own horizon and samples on another
-    set-up). ``ThermalFOPDT-v0`` is registered with ``max_episode_steps=10000``, SPEC's episode
-    at 0.1 s: for a scenario whose episode has more steps (say 0.1 s over 2000 s), pass its
-    own count, ``gym.make(..., max_episode_steps=20000)``, or gymnasium's ``TimeLimit`` ends it
-    early (``None`` keeps the registered 10 000).
+    set-up). The env ends its episodes itself, so ``ThermalFOPDT-v0`` is registered without a
+    ``TimeLimit``; ``env.spec.max_episode_steps`` is the env's own step count,
+    :attr:`max_episode_steps`: ceil(samples / samples per control interval), 10 000 at 0.1 s,
+    1 000 at 1 s, 143 at 7 s on SPEC's set-up. ``gym.make(..., max_episode_steps=N)`` still
+    wraps gymnasium's ``TimeLimit``, which truncates after N steps if that comes first (without
+    ``info["metrics"]``, which only the episode's end gives).
 
     ## Arguments
 
@@ -232,6 +234,7 @@ class ThermalFOPDTEnv(gym.Env):
         self._loop = ClosedLoop(self.scenario, self.gains, source=source,
                                 record=render_mode is not None or config.observation == "markov")
         self._needs_reset = True
+        self._spec: gym.envs.registration.EnvSpec | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -265,6 +268,23 @@ class ThermalFOPDTEnv(gym.Env):
             info["metrics"] = loop.metrics()
             self._needs_reset = True
         return self._observation(), float(reward), False, truncated, info
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Steps (actions) of an episode: the scenario's samples over the control interval, rounded up."""
+        return -(-self.scenario.n_samples // self.steps_per_action)
+
+    @property
+    def spec(self) -> gym.envs.registration.EnvSpec | None:
+        """The ``EnvSpec`` ``gym.make`` gave, with ``max_episode_steps`` this env's own if it gave none."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec: gym.envs.registration.EnvSpec | None) -> None:
+        # gym.make sets the spec after __init__; without a TimeLimit its count would be None.
+        if spec is not None and spec.max_episode_steps is None:
+            spec = dataclasses.replace(spec, max_episode_steps=self.max_episode_steps)
+        self._spec = spec
 
     @property
     def episode_scenario(self) -> Scenario:

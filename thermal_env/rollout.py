@@ -15,6 +15,7 @@ from .evaluate import Trajectory
 from .loop import ScenarioLoops
 from .sb3_compat import as_action_function, as_observation_normalizer
 from .scenario import Scenario
+from .vector import check_finite_actions
 
 __all__ = ["evaluate_policy", "evaluate_policy_many", "simulate_policy"]
 
@@ -196,7 +197,7 @@ def _lockstep(policy, envs: list[ThermalFOPDTEnv], seed) -> list[dict[str, float
         if act.shape[1] != n_actions:
             raise ValueError(f"actions must have shape {(1, n_actions)} per mode, got {(1, act.shape[1])}")
         if not np.isfinite(act.sum(axis=1)).all():  # as each env checks its row
-            raise ValueError("actions must be finite numbers in [-1, 1]")
+            check_finite_actions(act, "mode")
         act = act.clip(-1.0, 1.0)
         if t.action_type == "heater":
             u_min, u_max = t.scenario.heater_limits

@@ -105,7 +105,7 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         if act.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {np.shape(actions)}")
         if not np.isfinite(act.sum()):  # one reduction: NaN or inf anywhere makes the sum non-finite
-            raise ValueError("actions must be finite numbers in [-1, 1]")
+            check_finite_actions(act, "env")
         act = act.clip(-1.0, 1.0)
         if self._heater:
             u_min, u_max = self._template.scenario.heater_limits
@@ -141,3 +141,15 @@ class ThermalFOPDTVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs) -> None:
         self._template.close()
+
+
+def check_finite_actions(act: np.ndarray, lane: str) -> None:
+    """Raise the ``ValueError`` naming the first ``lane`` (env or mode) whose row of ``act`` is not finite.
+
+    Called once a sum has overflowed or met a NaN; finite rows whose sum overflowed pass.
+    """
+    bad = np.flatnonzero(~np.isfinite(act).all(axis=1))
+    if bad.size:
+        others = f" (and {lane}s {bad[1:].tolist()})" if bad.size > 1 else ""
+        raise ValueError(f"actions must be finite numbers in [-1, 1]: {lane} {bad[0]} got {act[bad[0]].tolist()}"
+                         f"{others}")
