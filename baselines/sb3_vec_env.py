@@ -8,12 +8,19 @@ last one, with ``infos[i]["TimeLimit.truncated"]`` for a time-limit end (SB3's
 per step::
 
     import gymnasium as gym
+    import torch
     from stable_baselines3 import PPO
     from baselines.sb3_vec_env import SB3VecEnv
 
+    torch.set_num_threads(1)  # on two cores torch's default threads make this 10-25x slower
     venv = SB3VecEnv(gym.make_vec("ThermalFOPDT-v0", num_envs=16, vectorization_mode="vector_entry_point",
                                   action_type="heater", control_interval_s=1.0, observation="markov"))
     PPO("MlpPolicy", venv, n_steps=64).learn(10_000)
+
+Errors of one env (a NaN or infinite action) come from the native vector env, which names the
+env's index and its action. ``python -m baselines.zoo_train`` trains RL Zoo's recipes on it, and
+``thermal_env.evaluate_policy(model, mode, config=..., vec_normalize=...)`` scores the result
+(docs/baselines.md, "Evaluating your own agent").
 """
 
 from __future__ import annotations

@@ -9,8 +9,10 @@ keyed by these ids, in RL Zoo's format, so::
     python -m rl_zoo3.train --algo ppo --env ThermalFOPDTHeater-v0 --gym-packages baselines.zoo \\
         --conf-file hyperparams/ppo.yml
 
-trains the PPO heater agent with the committed hyperparameters (on SB3's ``DummyVecEnv``;
-``thermal-bench train-rl`` trains the same agents on the native vector env, about 35x faster).
+trains the PPO heater agent with the committed hyperparameters on SB3's ``DummyVecEnv`` of single
+envs; ``python -m baselines.zoo_train`` with the same arguments runs the zoo's train on the native
+vector env (:mod:`baselines.zoo_train`, ``benchmarks/bench_zoo_train.py`` measures both), and
+``thermal-bench train-rl`` trains the committed agents on it.
 
 The gains agents (``docs/baselines.md``):
 

@@ -1,6 +1,8 @@
 # PPO (stable-baselines3) on the RL agents' envs of baselines.zoo, in RL Baselines3 Zoo's format:
 #   python -m rl_zoo3.train --algo ppo --env ThermalFOPDTHeater-v0 --gym-packages baselines.zoo \
 #       --conf-file hyperparams/ppo.yml
+# (on SB3's DummyVecEnv of single envs; "python -m baselines.zoo_train" with the same arguments trains on the
+# native vector env, keeping the normalize entry: docs/baselines.md, benchmarks/bench_zoo_train.py)
 # Origin (docs/baselines.md, "Hyperparameter search"): SB3's PPO defaults (Schulman et al. 2017) except
 # the rollout and minibatch sizes, set for 50 envs of 1 000-step episodes (an update per 10 000 steps in
 # minibatches of 2 000: 25 k env steps/s here instead of 6 k with minibatches of 64), gamma 0.995 (an

@@ -1,6 +1,8 @@
 # SAC (stable-baselines3) on the RL agents' envs of baselines.zoo, in RL Baselines3 Zoo's format:
 #   python -m rl_zoo3.train --algo sac --env ThermalFOPDTHeater-v0 --gym-packages baselines.zoo \
 #       --conf-file hyperparams/sac.yml
+# (on SB3's DummyVecEnv of single envs; "python -m baselines.zoo_train" with the same arguments trains on the
+# native vector env, keeping the normalize entry: docs/baselines.md, benchmarks/bench_zoo_train.py)
 # Origin (docs/baselines.md, "Hyperparameter search"): SB3's SAC defaults (Haarnoja et al. 2018) except
 # 50 envs with 2 gradient steps of 512 samples per 50 env steps (SB3's default of one step per env step
 # runs about 250 steps/s here: 600 episodes would take 40 min per seed), 64-64 networks (4x faster than
