@@ -52,7 +52,7 @@ def as_action_function(policy: Any) -> Callable[[np.ndarray], Any]:
     if callable(predict) and not inspect.isroutine(policy):
         return _deterministic(predict)
     if not callable(policy):
-        raise ValueError("policy must be a callable (observation -> action), an SB3 model (an object with "
+        raise ValueError("policy must be callable (observation -> action), or an SB3 model (an object with "
                          f"predict(obs, deterministic=True) -> (action, state)) or its predict, got {policy!r}")
 
     def act(obs: np.ndarray) -> Any:

@@ -72,9 +72,9 @@ def test_vec_normalize_as_object_or_path_normalises_each_observation(tmp_path):
 
 
 def test_bad_policies_and_statistics_name_the_parameter(tmp_path):
-    with pytest.raises(ValueError, match="policy must be a callable .* an SB3 model"):
+    with pytest.raises(ValueError, match="policy must be callable .* or an SB3 model"):
         evaluate_policy(42, "nominal", config=CONFIG)
-    with pytest.raises(ValueError, match="policy must be a callable"):
+    with pytest.raises(ValueError, match="policy must be callable"):
         evaluate_policy_many("not a policy", ["nominal"], config=CONFIG)
     with pytest.raises(ValueError, match="vec_normalize: no file"):
         evaluate_policy(linear, "nominal", config=CONFIG, vec_normalize=tmp_path / "missing.pkl")
