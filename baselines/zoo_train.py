@@ -99,4 +99,7 @@ def main(argv: Sequence[str] | None = None, manager: type[ExperimentManager] = N
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:  # the zoo saves the model itself when learn is interrupted; this is before or after
+        sys.exit("baselines.zoo_train: interrupted")
