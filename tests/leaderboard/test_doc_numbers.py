@@ -240,6 +240,10 @@ CHECKS: list[Check] = [
     *[Check(BASE, rf"\| `{rule}` \| [^|]+ \| {NUM} \| {NUM} \| {NUM} \|",
             lambda rule=rule: [single(rule, f"gain_{g}") for g in ("kp0", "ki0", "kd0")], f"the {rule} gains")
       for rule in ("ziegler_nichols", "cohen_coon", "simc", "amigo", "itae_setpoint")],
+    Check(BASE, rf"checked on `ppo_heater` seed {NUM} at {NUM} episodes: nominal cost{S}{NUM} both ways",
+          lambda: [0, 3000, float(runs()[(runs()["controller"] == "ppo_heater@3000") & (runs()["seed"] == 0)
+                                         & (runs()["mode"] == "nominal") & (runs()["track"] == "main")]["cost"].iloc[0])],
+          "a committed agent through evaluate_policy"),
     # docs/optimizers.md
     Check(OPT, rf"\| ipso \| {NUM} \| \[{NUM}, {NUM}\] \|", lambda: quartiles("ipso"), "IPSO's median [IQR]"),
     Check(OPT, rf"\| lmpso, mutation after 3 flat batches \(default\) \| {NUM} \| \[{NUM}, {NUM}\] \|",
@@ -388,6 +392,9 @@ EXEMPT: list[Exempt] = [
     Exempt(BASE, r"\| [^|]*\| the heater command, \[-1, 1\] -> \[0, 200\] \|", "the heater action's definition"),
     Exempt(BASE, r"K = K_CC \(1 \+ 0\.5 phi\) \| \+-50 %", "the residual action's definition"),
     Exempt(BASE, r"\| [^|]*\| \(phi_p, phi_i, phi_d\): K = lower.*?one constant action away \|", "the wide action's definition"),
+    Exempt(BASE, section("Evaluating your own agent"), "a recipe (its numbers are settings and a test's budget)"),
+    Exempt(BASE, section("RL Zoo on the native vector env"),
+           "the output of benchmarks/bench_zoo_train.py, two runs on 2026-12-16 (not committed), and its settings"),
     Exempt(BASE, r"^\(The gains agents replace.*?\(measured on 2026-12-15\)\.", "the previous agents (history, dated)"),
     Exempt(BASE, r"^- Hyperparameters in.*?\*\*seeds 0-4\*\*\.", "the recipes' files and seeds"),
     Exempt(BASE, r"^- Budgets in \*\*episodes\*\*.*?episodes\)\. PPO gets both budgets; SAC gets 600", "the budgets"),

@@ -21,7 +21,7 @@ Usage (a test)::
     assert failures(CHECKS, root) == []
 
 Patterns are compiled with :data:`re.S` (``.`` crosses line breaks: write ``\\s+`` between words
-a line break may separate); fenced code blocks are blanked before matching, and the digits of
+a line break may separate); code blocks (fenced or indented) are blanked before matching, and the digits of
 inline code spans are masked as ``#`` (code is run by the doc tests, not read as prose; a span's
 name stays, so `` `simc` `` can be part of a pattern).
 """
@@ -84,12 +84,14 @@ def section(title: str) -> str:
 
 
 def prose(text: str) -> str:
-    """``text`` with fenced code blocks blanked and the digits of inline code spans masked as
+    """``text`` with code blocks (fenced or indented) blanked and the digits of inline code spans masked as
     ``#`` (offsets kept): a span's name stays as context (`` `simc` ``), its numbers are code."""
     def blank(match: re.Match) -> str:
         return re.sub(r"[^\n]", " ", match.group(0))
 
     text = re.sub(r"^```.*?^```[^\n]*$", blank, text, flags=re.S | re.M)
+    # an indented code block: lines of four spaces or more after a blank line
+    text = re.sub(r"(?<=\n\n)(?: {4}[^\n]*(?:\n|\Z))+", blank, text)
     return re.sub(r"`[^`\n]+`", lambda m: re.sub(r"\d", "#", m.group(0)), text)
 
 
