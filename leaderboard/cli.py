@@ -18,7 +18,7 @@ _PROG = "thermal-bench"
 #: Modules that add a subcommand of their own: each has ``add_command(subparsers)``, which adds
 #: its parser and sets ``func`` (``args -> exit code``). They import their optional extras lazily,
 #: so that ``thermal-bench --help`` works without them.
-_COMMAND_MODULES: tuple[str, ...] = ("leaderboard.cli_identify", "leaderboard.cli_lab", "hil.cli")
+_COMMAND_MODULES: tuple[str, ...] = ("leaderboard.cli_identify", "leaderboard.cli_lab", "hil.cli", "leaderboard.cli_submit")
 
 
 def _parse_gains(text: str | None) -> GainSet:
@@ -267,7 +267,7 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
     outcome = _run_specs(specs, out, rl_dir, jobs, args)
     if isinstance(outcome, int):
         return outcome
-    files = report.write_report(outcome.records, out, config)
+    files = report.write_report(outcome.records, out, config, submissions=_submissions_dir(args))
     wall = time.perf_counter() - start
     _write_timing(out / "timing.json", outcome, wall, jobs)
     print(f"{len(outcome.records)} runs ({outcome.reused} from the store, {len(outcome.failed)} failed) "
@@ -333,6 +333,11 @@ def _process_leaderboard(args: argparse.Namespace, start: float) -> int:
     for record in outcome.failed:
         print(f"  failed: {record.spec.run_kind.describe(record.spec)}: {record.error}", file=sys.stderr)
     return 1 if outcome.failed else 0
+
+
+def _submissions_dir(args: argparse.Namespace) -> Path | None:
+    """``--submissions``, or ``submissions`` for the default output (a test's --out merges none)."""
+    return Path(args.submissions) if args.submissions else None if args.out else Path("submissions")
 
 
 def output_dirs(args: argparse.Namespace) -> tuple[Path, Path]:
@@ -464,6 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--no-beta", action="store_true", help="leave out the Levy-index sensitivity runs")
     lb.add_argument("--no-elite", action="store_true", help="leave out the elite-pool sensitivity runs")
     lb.add_argument("--quiet", action="store_true", help="no progress bar (for CI logs)")
+    lb.add_argument("--submissions", metavar="DIR", help="the folder of submission folders to merge (default: "
+                    "submissions without --out; none with it; docs/submissions.md)")
     lb.add_argument("--scenario", metavar="FILE",
                     help="a leaderboard on your own process (a process file): the optimisers in the box scaled to "
                          "it, the tuning rules and the model-based references on its plant, its floors; default "

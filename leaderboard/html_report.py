@@ -37,7 +37,8 @@ __all__ = ["write_html", "render_page", "PAGE", "PLOTLY_JS", "Cell", "Column", "
 PAGE, PLOTLY_JS = "index.html", "plotly.min.js"
 
 
-def write_html(results: Results, tables: dict[str, pd.DataFrame], config: dict, out: Path) -> dict[str, Path]:
+def write_html(results: Results, tables: dict[str, pd.DataFrame], config: dict, out: Path,
+               submitted: str = "") -> dict[str, Path]:
     """Write ``index.html`` and ``plotly.min.js`` into ``out``; without plotly, write nothing and say why.
 
     Parameters
@@ -50,6 +51,8 @@ def write_html(results: Results, tables: dict[str, pd.DataFrame], config: dict, 
         The leaderboard's config (``seeds``, ``budget``, ``objective``, ...), as in its header.
     out : Path
         The output directory (beside ``leaderboard.md``).
+    submitted : str
+        The submissions' table (``submissions.html_table``); "" leaves the section out.
 
     Returns
     -------
@@ -66,7 +69,7 @@ def write_html(results: Results, tables: dict[str, pd.DataFrame], config: dict, 
         return {}
     out = Path(out)
     markdown = (out / "leaderboard.md").read_text() if (out / "leaderboard.md").is_file() else ""
-    _write_if_changed(out / PAGE, render_page(results, tables, config, markdown))
+    _write_if_changed(out / PAGE, render_page(results, tables, config, markdown, submitted))
     _write_if_changed(out / PLOTLY_JS, plotly.offline.get_plotlyjs())
     return {"html": out / PAGE, "plotly_js": out / PLOTLY_JS}
 
@@ -78,12 +81,13 @@ def _write_if_changed(path: Path, text: str) -> None:
         path.write_bytes(data)
 
 
-def render_page(results: Results, tables: dict[str, pd.DataFrame], config: dict, markdown: str = "") -> str:
+def render_page(results: Results, tables: dict[str, pd.DataFrame], config: dict, markdown: str = "",
+                submitted: str = "") -> str:
     """The whole page, as text (deterministic: the same results give the same bytes); ``markdown``:
     ``leaderboard.md``'s text, whose claims section heads the page."""
     from . import html_sections
 
-    sections = html_sections.sections(results, tables, config, markdown)
+    sections = html_sections.sections(results, tables, config, markdown, submitted)
     nav = " ".join(f'<a href="#{s_id}">{html.escape(title)}</a>' for s_id, title, _ in sections)
     body = "\n".join(f'<section id="{s_id}">\n<h2>{html.escape(title)}</h2>\n{content}\n</section>'
                      for s_id, title, content in sections)

@@ -59,8 +59,8 @@ def _figure(fig, key: str, note: str) -> str:
     return f'<div class="figure">{body}<p class="note">{note}</p></div>'
 
 
-def sections(results: Results, tables: dict[str, pd.DataFrame], config: dict, markdown: str = ""
-             ) -> list[tuple[str, str, str]]:
+def sections(results: Results, tables: dict[str, pd.DataFrame], config: dict, markdown: str = "",
+             submitted: str = "") -> list[tuple[str, str, str]]:
     """The page's sections, in order: ``(element id, title, HTML)``; the empty ones left out.
 
     ``markdown`` is ``leaderboard.md``'s text, for its claims section (:func:`claim_lines`).
@@ -79,6 +79,7 @@ def sections(results: Results, tables: dict[str, pd.DataFrame], config: dict, ma
                 _tracks(results, known)))
     out.append(("fixed-target", "Fixed-target view", _fixed_target(results, best.get(config["objective"]), config,
                                                                     colours)))
+    out.append(("submissions", "Submitted optimisers", submitted))  # leaderboard.submissions.html_table
     return [s for s in out if s[2]]
 
 

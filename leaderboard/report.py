@@ -15,6 +15,7 @@ import pandas as pd
 from thermal_env import GAIN_NAMES, MODES, GainSet, as_scenario, physical_floor
 
 from . import paper, plots, rl_report, robust_report, stats, targets, views
+from . import submissions as submissions_module
 from .archive import write_archive
 from .kinds.baseline import BaselineKind
 from .kinds.optimizer import OptimizerKind
@@ -43,12 +44,13 @@ from .tables import (
 
 __all__ = ["runs_table", "write_report"]
 
-def write_report(records: list[RunRecord], out: Path, config: dict) -> dict[str, Path]:
+def write_report(records: list[RunRecord], out: Path, config: dict, submissions: Path | None = None) -> dict[str, Path]:
     """Write runs.csv, leaderboard.csv, leaderboard.md, convergence_median.csv and the PNGs.
 
     Every file is a function of ``records``' results and ``config`` alone (no wall times, no
     count of stored runs): rerunning an unchanged leaderboard rewrites them byte for byte. The
-    sections read one :class:`~leaderboard.results.Results`, built here once.
+    sections read one :class:`~leaderboard.results.Results`, built here once. ``submissions``: the
+    folder of submission folders to merge (``leaderboard.submissions``; None: none).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -78,10 +80,14 @@ def write_report(records: list[RunRecord], out: Path, config: dict) -> dict[str,
     robust_views = _robust_views(results, out, files)
     files.update(rl_report.rl_figures(results, out))
     robust_views["rl"] = rl_report.rl_section(results, paired)
+    merged = submissions_module.merge(submissions, every_run, config)
+    if submissions_module.write_merged(merged, out):
+        files["submissions"] = out / "submissions.csv"
+    robust_views["submissions"] = submissions_module.section(merged)
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views, robust_views,
                                                   every_run["config_hash"].nunique()))
     from .html_report import write_html  # the interactive report; after leaderboard.md, whose claims head it
-    files.update(write_html(results, tables, config, out))
+    files.update(write_html(results, tables, config, out, submissions_module.html_table(merged)))
     return {"runs": out / "runs.csv", "leaderboard": out / "leaderboard.md", "best_known": out / "best_known.csv",
             **files}
 
@@ -215,6 +221,7 @@ def _markdown(runs: pd.DataFrame, tables: dict[str, pd.DataFrame], config: dict,
     md += robust_views["rl"] + robust_views["section"] + robust_views["margins"] + budget_views
     md += paper.beta_section(runs) + paper.elite_section(runs)
     md += paper.table3_section(runs)
+    md += robust_views.get("submissions", [])
     md += _failed_section(runs)
     md += _figures_section(files)
     md.append("Raw data: `runs.csv` (one row per controller, seed and mode, every track), `leaderboard.csv`, "

@@ -23,13 +23,15 @@ from .baseline import BaselineKind
 from .optimizer import OBJECTIVES, OptimizerKind, objective_function, objective_scenarios
 from .reference import ReferenceKind
 from .rl import RLKind
+from .submitted import SubmittedKind
 
 __all__ = ["RunKind", "RunContext", "get", "available", "ENTRY_POINT_GROUP", "OBJECTIVES", "objective_function",
            "objective_scenarios", "PROJECT_PACKAGES", "RESPONSE_MODES", "gain_set_kinds"]
 
 ENTRY_POINT_GROUP = "thermal_fopdt_bench.run_kinds"
 
-_BUILTIN: dict[str, RunKind] = {kind.name: kind for kind in (OptimizerKind(), BaselineKind(), ReferenceKind(), RLKind())}
+_BUILTIN: dict[str, RunKind] = {kind.name: kind for kind in (OptimizerKind(), BaselineKind(), ReferenceKind(), RLKind(),
+                                                   SubmittedKind())}
 
 
 @functools.cache  # once per process: scanning the installed distributions takes milliseconds
