@@ -52,7 +52,8 @@ from .tables import COMPARISON_COLUMNS, cell, comparison_row, coupled, fmt, mark
 
 __all__ = ["SUBMISSION_FILE", "RUNS_FILE", "HISTORIES_FILE", "FORMAT_VERSION", "NAME_PATTERN", "Submission",
            "submission_name", "submission_specs", "benchmark_version", "evaluator_digest", "submitted_code",
-           "machine", "write_submission", "load_submission", "refusal", "merge", "Merged", "REFERENCE", "FAMILY"]
+           "machine", "write_submission", "load_submission", "read_exact_csv", "refusal", "merge", "Merged",
+           "REFERENCE", "FAMILY"]
 
 SUBMISSION_FILE, RUNS_FILE, HISTORIES_FILE = "submission.json", "runs.csv", "histories.csv"
 #: The layout of a submission folder; raise it when the files change meaning.
@@ -236,9 +237,8 @@ def load_submission(directory: Path) -> Submission:
     directory = Path(directory)
     try:
         record = json.loads((directory / SUBMISSION_FILE).read_text())
-        runs = pd.read_csv(directory / RUNS_FILE, float_precision="round_trip", keep_default_na=False,
-                           na_values=["", "nan", "NaN"])
-        points = pd.read_csv(directory / HISTORIES_FILE, float_precision="round_trip")
+        runs = read_exact_csv(directory / RUNS_FILE)
+        points = read_exact_csv(directory / HISTORIES_FILE)
     except (OSError, ValueError) as err:  # json.JSONDecodeError and pandas' parser errors are ValueErrors
         raise ValueError(f"{directory}: not a readable submission ({type(err).__name__}: {err})") from None
     missing = [k for k in ("format", "name", "runs", "plan", "evaluator", "benchmark") if k not in record]
@@ -254,6 +254,13 @@ def load_submission(directory: Path) -> Submission:
     if absent or set(runs["config_hash"]) != set(budgets):
         raise ValueError(f"{directory}: runs.csv and histories.csv do not hold the record's runs (no history: {absent})")
     return Submission(directory, record, runs, histories)
+
+
+def read_exact_csv(path: Path) -> pd.DataFrame:
+    """A CSV whose floats read back bit for bit (pandas 3 parses round-trip by default; pandas 2
+    only when asked, an option pandas 3 deprecates)."""
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    return pd.read_csv(path, **exact)
 
 
 def _history(points: pd.DataFrame, budget: int) -> np.ndarray:
