@@ -81,8 +81,7 @@ def write_report(records: list[RunRecord], out: Path, config: dict, submissions:
     files.update(rl_report.rl_figures(results, out))
     robust_views["rl"] = rl_report.rl_section(results, paired)
     merged = submissions_module.merge(submissions, every_run, config)
-    if submissions_module.write_merged(merged, out):
-        files["submissions"] = out / "submissions.csv"
+    submissions_module.write_merged(merged, out)  # submissions.csv, named in its section
     robust_views["submissions"] = submissions_module.section(merged)
     (out / "leaderboard.md").write_text(_markdown(runs, tables, config, files, budget_views, robust_views,
                                                   every_run["config_hash"].nunique()))
