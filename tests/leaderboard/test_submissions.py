@@ -12,10 +12,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import thermal_env
 from leaderboard import stats, submissions
 from leaderboard.cli import main
 from leaderboard.kinds.submitted import load_optimizer
-from leaderboard.records import RunRecord, spec_hash
+from leaderboard.records import RunRecord, RunSpec, spec_hash
 from leaderboard.store import RunStore
 from leaderboard.verify import choose_runs
 from thermal_env import MODES
@@ -73,6 +74,13 @@ def test_a_second_submit_is_served_by_the_store_and_rewrites_the_same_bytes(subm
     assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
 
 
+def test_verify_reproduces_a_sample_to_the_bit(submitted, capsys):
+    assert main(["verify", str(submitted / NAME), "--sample", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "checked to the bit" in out and "all 2 reproduce" in out
+
+
+@pytest.mark.slow
 def test_verify_reproduces_every_run_to_the_bit(submitted, capsys):
     assert main(["verify", str(submitted / NAME), "--all", "--quiet"]) == 0
     out = capsys.readouterr().out
@@ -81,14 +89,17 @@ def test_verify_reproduces_every_run_to_the_bit(submitted, capsys):
 
 def test_verify_fails_naming_the_run_whose_recorded_cost_was_tampered_with(submitted, tmp_path, capsys):
     _, folder = _copy(submitted, tmp_path)
+    specs = submissions.load_submission(folder).specs()
+    sampled = specs[choose_runs(specs, 1, seed=3)[0]]  # the run --sample 1 --seed 3 re-runs
     runs = submissions.read_exact_csv(folder / submissions.RUNS_FILE)
-    row = runs.index[(runs["track"] == "main") & (runs["seed"] == 1) & (runs["mode"] == "drift")][0]
+    row = runs.index[(runs["config_hash"] == spec_hash(sampled)) & (runs["mode"] == "drift")][0]
     runs.loc[row, "cost"] = np.nextafter(runs.loc[row, "cost"], np.inf)  # one bit
     runs.to_csv(folder / submissions.RUNS_FILE, index=False)
-    assert main(["verify", str(folder), "--all", "--quiet"]) == 1
+    assert main(["verify", str(folder), "--sample", "1", "--seed", "3", "--quiet"]) == 1
     err = capsys.readouterr().err
-    assert "1 of 5 runs do not reproduce" in err
-    assert f"main track seed 1 (config_hash {runs.loc[row, 'config_hash']}): cost (drift) recorded" in err
+    assert "1 of 1 runs do not reproduce" in err
+    assert (f"{sampled.track} track seed {sampled.seed} (config_hash {spec_hash(sampled)}): cost (drift) recorded "
+            f"{float(runs.loc[row, 'cost'])!r}") in err
 
 
 def test_verify_refuses_a_submission_whose_code_changed(submitted, tmp_path, capsys):
@@ -202,3 +213,23 @@ def test_an_unsafe_name_is_refused():
     for bad in ("../x", "a/b", "", ".hidden", "x" * 65):
         with pytest.raises(ValueError, match="must be a folder name"):
             submissions.submission_name(type("Bad", (cls,), {"name": bad}))
+
+
+@pytest.mark.parametrize("spec", [
+    RunSpec("submitted", TARGET, NAME, 0, 40, robust_scores=True),
+    RunSpec("submitted", TARGET, NAME, 0, 40, objective="robust", track="robust", robust_scores=True),
+], ids=lambda spec: spec.track)
+def test_the_evaluator_digest_covers_every_benchmark_module_a_submitted_run_executes(spec, monkeypatch):
+    from leaderboard import keys, robust, runner
+
+    from .test_keys import _allowed_files, _traced_files
+
+    _, modules = submissions.evaluator_digest([spec])
+    assert set(modules) == set(keys.executed_modules(spec)) - {TARGET.split(":")[0]}
+    small = tuple(thermal_env.scenario_family("perturbed", 2, 5))
+    monkeypatch.setattr(robust, "training_set", lambda: small[:1])
+    monkeypatch.setattr(robust, "test_set", lambda: small)
+    context, kind = runner.context_for(), spec.run_kind
+    kind.perform(spec, context)  # compiled and imported before the trace
+    executed = _traced_files(lambda: kind.perform(spec, context))
+    assert executed and executed <= _allowed_files(spec), sorted(map(str, executed - _allowed_files(spec)))
