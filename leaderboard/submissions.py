@@ -18,8 +18,8 @@ is compared with LMPSO, unpaired (a submitted optimiser shares no randomness wit
 ``tables.coupled``), on every mode of the main track, the long track's objective and the robust
 track's test mean, Holm-corrected over those comparisons alone (the family ``submitted``,
 ``docs/leaderboard.md``): a new submission moves no committed p-value. A submission made under
-another benchmark version, with other evaluation code (evaluator digest) or another budget is
-refused, with the reason printed and listed; the rest of the leaderboard is written as always.
+another benchmark version, with other evaluation code (evaluator digest) or another plan (seeds,
+budgets) is refused, with the reason printed and listed; the rest of the leaderboard is written as always.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ from .tables import COMPARISON_COLUMNS, cell, comparison_row, coupled, fmt, mark
 
 __all__ = ["SUBMISSION_FILE", "RUNS_FILE", "HISTORIES_FILE", "FORMAT_VERSION", "NAME_PATTERN", "Submission",
            "submission_name", "submission_specs", "benchmark_version", "evaluator_digest", "submitted_code",
-           "machine", "write_submission", "load_submission", "read_exact_csv", "refusal", "merge", "Merged",
+           "machine", "write_submission", "load_submission", "read_exact_csv", "refusal", "plan_mismatch", "merge", "Merged",
            "REFERENCE", "FAMILY"]
 
 SUBMISSION_FILE, RUNS_FILE, HISTORIES_FILE = "submission.json", "runs.csv", "histories.csv"
@@ -274,12 +274,13 @@ def _history(points: pd.DataFrame, budget: int) -> np.ndarray:
     return history
 
 
-def refusal(submission: Submission, budget: int | None = None) -> str | None:
+def refusal(submission: Submission, config: dict | None = None) -> str | None:
     """Why the leaderboard refuses ``submission`` (None: it is accepted).
 
     Refused: another benchmark version or problem revision, evaluation code whose digest is not
-    this code's (computed from the recorded runs), or a main-track budget other than ``budget``
-    (the leaderboard's; None: not checked).
+    this code's (computed from the recorded runs), no main-track runs, or, given the leaderboard's
+    ``config`` (its header's: ``seeds``, ``budget``, ``long_seeds``, ...), another plan
+    (:func:`plan_mismatch`).
     """
     record = submission.record
     ours = benchmark_version()
@@ -296,11 +297,33 @@ def refusal(submission: Submission, budget: int | None = None) -> str | None:
         changed = sorted(m for m in set(old) | set(modules) if old.get(m) != modules.get(m))
         return (f"made with other evaluation code (evaluator digest {recorded.get('digest')}, this code's {digest}; "
                 f"differing modules: {', '.join(changed) or 'none listed'})")
-    main = record["plan"].get("main")
-    if main is None:
+    if "main" not in record["plan"]:
         return "it has no main-track runs"
-    if budget is not None and main["budget"] != budget:
-        return f"made with a budget of {main['budget']} evaluations, this leaderboard's is {budget}"
+    return plan_mismatch(record["plan"], config) if config else None
+
+
+#: Each submitted track's seed count and budget in a leaderboard's config (None: 10x the main budget).
+_CONFIG_KEYS = {"main": ("seeds", "budget"), "long": ("long_seeds", "long_budget"), "robust": ("robust_seeds", None)}
+
+
+def plan_mismatch(plan: dict, config: dict) -> str | None:
+    """How a submission's ``plan`` differs from the leaderboard's ``config`` (None: it does not).
+
+    A track's seed count and budget must be the leaderboard's, for each track the leaderboard
+    runs (a track it leaves out, with 0 seeds or budget, is not compared and not checked); the
+    robust track's budget is the main one's.
+    """
+    for track, (seeds_key, budget_key) in _CONFIG_KEYS.items():
+        seeds = config.get(seeds_key)
+        budget = config.get(budget_key) if budget_key else config.get("budget")
+        if not seeds or not budget:
+            continue
+        ran = plan.get(track)
+        if ran is None:
+            return f"it has no {track}-track runs, this leaderboard has {seeds} seeds of {budget} evaluations"
+        if len(ran["seeds"]) != seeds or ran["budget"] != budget:
+            return (f"made with {len(ran['seeds'])} {track}-track seeds of {ran['budget']} evaluations, this "
+                    f"leaderboard's are {seeds} of {budget}")
     return None
 
 
@@ -327,7 +350,7 @@ def merge(directory: Path | None, every_run: pd.DataFrame, config: dict) -> Merg
     for folder in folders:
         try:
             submission = load_submission(folder)
-            reason = refusal(submission, config.get("budget"))
+            reason = refusal(submission, config)
         except ValueError as err:
             reason = str(err)
         if reason:

@@ -27,6 +27,9 @@ TARGET = "examples.submission_example.one_plus_one_es:OnePlusOneES"
 NAME = "one_plus_one_es"
 #: The session's tiny leaderboard's plan, as submit options.
 TINY_PLAN = ["--seeds", "2", "--budget", "40", "--long-seeds", "2", "--long-budget", "80", "--robust-seeds", "1"]
+#: That leaderboard's config (its header's), as the merge reads it.
+TINY_CONFIG = {"seeds": 2, "budget": 40, "objective": "nominal", "long_seeds": 2, "long_budget": 80,
+               "best_known_budget": 100, "robust_seeds": 1, "rl_seeds": 0}
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +126,7 @@ def test_the_sample_is_a_seeded_choice_without_replacement():
 
 def test_the_merge_compares_with_lmpso_unpaired_in_a_family_of_its_own(submitted, tiny_leaderboard):
     every_run = pd.read_csv(tiny_leaderboard / "runs.csv")
-    merged = submissions.merge(submitted, every_run, {"budget": 40})
+    merged = submissions.merge(submitted, every_run, TINY_CONFIG)
     assert not merged.refused
     table = merged.table
     assert list(zip(table["track"], table["mode"], strict=True)) == [
@@ -144,15 +147,18 @@ def test_the_merge_compares_with_lmpso_unpaired_in_a_family_of_its_own(submitted
     (lambda r: r.update(benchmark="ThermalFOPDT-v1"), "made under benchmark 'ThermalFOPDT-v1', this benchmark is"),
     (lambda r: r.update(problem_revision=0), "made under problem revision 0"),
     (lambda r: r["evaluator"].update(digest="0" * 12), "made with other evaluation code (evaluator digest 000000000000"),
-    (lambda r: r["plan"]["main"].update(budget=600), "made with a budget of 600 evaluations, this leaderboard's is 40"),
+    (lambda r: r["plan"]["main"].update(budget=600),
+     "made with 2 main-track seeds of 600 evaluations, this leaderboard's are 2 of 40"),
+    (lambda r: r["plan"]["long"].update(seeds=[0]), "made with 1 long-track seeds of 80 evaluations"),
+    (lambda r: r["plan"].pop("robust"), "it has no robust-track runs, this leaderboard has 1 seeds of 40 evaluations"),
 ])
-def test_the_merge_refuses_another_benchmark_version_evaluator_or_budget(submitted, tmp_path, tiny_leaderboard, edit,
+def test_the_merge_refuses_another_benchmark_version_evaluator_or_plan(submitted, tmp_path, tiny_leaderboard, edit,
                                                                          reason, capsys):
     root, folder = _copy(submitted, tmp_path)
     record = json.loads((folder / submissions.SUBMISSION_FILE).read_text())
     edit(record)
     (folder / submissions.SUBMISSION_FILE).write_text(json.dumps(record))
-    merged = submissions.merge(root, pd.read_csv(tiny_leaderboard / "runs.csv"), {"budget": 40})
+    merged = submissions.merge(root, pd.read_csv(tiny_leaderboard / "runs.csv"), TINY_CONFIG)
     assert merged.table.empty and merged.refused[0][0] == NAME and reason in merged.refused[0][1]
     assert f"submission {NAME} refused: " in capsys.readouterr().err
     assert any(reason in line for line in submissions.section(merged))
