@@ -351,13 +351,15 @@ def merge(directory: Path | None, every_run: pd.DataFrame, config: dict) -> Merg
         try:
             submission = load_submission(folder)
             reason = refusal(submission, config)
+            if not reason:
+                frames.append(comparisons(submission, every_run))
         except ValueError as err:
             reason = str(err)
+        except (KeyError, TypeError, AttributeError) as err:  # a record or runs.csv of another layout
+            reason = f"{folder}: not a readable submission ({type(err).__name__}: {err})"
         if reason:
             print(f"submission {folder.name} refused: {reason}", file=sys.stderr)
             refused.append((folder.name, reason))
-            continue
-        frames.append(comparisons(submission, every_run))
     columns = ["submission", "track", "mode", "n", "median", "q1", "q3", "reference_median", *COMPARISON_COLUMNS]
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
     return Merged(table[columns], tuple(refused))

@@ -164,6 +164,22 @@ def test_the_merge_refuses_another_benchmark_version_evaluator_or_plan(submitted
     assert any(reason in line for line in submissions.section(merged))
 
 
+@pytest.mark.parametrize("damage", ["record", "runs"])
+def test_a_damaged_folder_is_refused_and_the_others_merged(submitted, tmp_path, tiny_leaderboard, damage, capsys):
+    root, folder = _copy(submitted, tmp_path)
+    shutil.copytree(folder, root / "broken")
+    if damage == "record":
+        record = json.loads((root / "broken" / submissions.SUBMISSION_FILE).read_text())
+        record.update(name="broken", runs=[{"no": "spec"}])
+        (root / "broken" / submissions.SUBMISSION_FILE).write_text(json.dumps(record))
+    else:
+        (root / "broken" / submissions.RUNS_FILE).write_text("a,b\n1,2\n")
+    merged = submissions.merge(root, pd.read_csv(tiny_leaderboard / "runs.csv"), TINY_CONFIG)
+    assert set(merged.table["submission"]) == {NAME}
+    assert [name for name, _ in merged.refused] == ["broken"]
+    assert "submission broken refused: " in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_the_leaderboard_merges_a_submission_and_refuses_another_writing_everything_else(submitted, tmp_path,
                                                                                           tiny_leaderboard, capsys):
