@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from thermal_env import as_scenario, simulate
 from thermal_env.floors import full_heat_response
 
+from .figure_cache import cached
 from .kinds.optimizer import OptimizerKind
 
 __all__ = ["convergence", "responses", "beta_sensitivity", "final_costs", "critical_difference", "gain_landing",
@@ -290,3 +291,11 @@ def learning_curves(curves: dict[str, dict[int, tuple[np.ndarray, np.ndarray, np
         ax.set_visible(False)
     fig.suptitle("RL learning curves: deterministic policy (lines), training episodes' median (dots)", fontsize=10)
     _save(fig, path)
+
+
+# Each figure is drawn only when its PNG is not already what these inputs make (``figure_cache``):
+# a rerun served by the run store then skips the drawing.
+(convergence, runtime_ecdf, responses, test_cost_distributions, cost_vs_ms, beta_sensitivity, final_costs, gain_landing,
+ critical_difference, episodes_axis, learning_curves) = map(cached, (
+    convergence, runtime_ecdf, responses, test_cost_distributions, cost_vs_ms, beta_sensitivity, final_costs,
+    gain_landing, critical_difference, episodes_axis, learning_curves))

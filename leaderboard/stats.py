@@ -195,8 +195,21 @@ def _pairwise(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def hodges_lehmann(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """The Hodges-Lehmann shift of ``x`` against ``y``: the median of all differences x_i - y_j."""
     x, y = np.moveaxis(np.asarray(x, dtype=float), axis, -1), np.moveaxis(np.asarray(y, dtype=float), axis, -1)
-    shift = np.median(_pairwise(x, y), axis=-1)
+    shift = _median_last(_pairwise(x, y))
     return float(shift) if np.ndim(shift) == 0 else shift
+
+
+def _median_last(d: np.ndarray) -> np.ndarray:
+    """``np.median(d, axis=-1)`` to the bit, by a sort: numpy's partition at the two middle
+    positions is 3-10 times slower than its (SIMD) sort on the bootstrap's 2 000 rows."""
+    size = d.shape[-1]
+    if size == 0:
+        return np.median(d, axis=-1)
+    ordered = np.sort(d, axis=-1)  # NaN sorts last, as np.median's partition puts it
+    half = size // 2
+    # np.median's own last step: the mean of the middle one or two order statistics
+    shift = np.mean(ordered[..., half - 1 + size % 2:half + 1], axis=-1)
+    return np.where(np.isnan(ordered[..., -1]), np.nan, shift)
 
 
 def superiority(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray | float:
