@@ -47,6 +47,8 @@ Friedman test would block on the seed, the pairing found arbitrary above.)
 
 from __future__ import annotations
 
+import contextlib
+import gc
 from dataclasses import dataclass
 
 import numpy as np
@@ -319,7 +321,24 @@ def dunn(groups: dict[str, np.ndarray]) -> pd.DataFrame:
 
     clean = _clean_groups(groups)
     long = pd.DataFrame([(name, value) for name, values in clean.items() for value in values], columns=["group", "value"])
-    return scikit_posthocs.posthoc_dunn(long, val_col="value", group_col="group", p_adjust="holm")
+    with _young_objects_only():
+        return scikit_posthocs.posthoc_dunn(long, val_col="value", group_col="group", p_adjust="holm")
+
+
+@contextlib.contextmanager
+def _young_objects_only():
+    """Keep the objects alive now out of explicit full collections: statsmodels' Holm correction
+    calls ``gc.collect()``, which walks every object of the process, 0.4 s with the leaderboard's
+    records loaded. Frozen objects are kept, not freed; unfrozen on the way out. Nothing is
+    frozen if the caller froze objects already (its freeze is its own)."""
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def convergence_measures(history, popsize: int) -> tuple[float, float]:

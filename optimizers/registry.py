@@ -41,6 +41,11 @@ def _entry_points() -> tuple:
     return tuple(entry_points(group=ENTRY_POINT_GROUP))
 
 
+@functools.cache  # find_spec searches sys.path: ~1 ms, and the leaderboard's keys ask ~2 000 times
+def _installed(module: str) -> bool:
+    return importlib.util.find_spec(module) is not None
+
+
 def register(name: str, cls: type[Optimizer]) -> None:
     """Register ``cls`` under ``name`` for this process (plug-ins use entry points instead)."""
     if not (isinstance(cls, type) and issubclass(cls, Optimizer)):
@@ -51,7 +56,7 @@ def register(name: str, cls: type[Optimizer]) -> None:
 def _table() -> dict[str, type[Optimizer]]:
     table = dict(_BUILTIN)
     for name, (cls, module) in _EXTRAS.items():
-        if importlib.util.find_spec(module) is not None:
+        if _installed(module):
             table[name] = cls
     for ep in _entry_points():
         if ep.name not in table:

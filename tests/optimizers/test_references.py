@@ -48,7 +48,13 @@ def test_extras_register_only_when_installed(name, module, monkeypatch):
     assert (name in optimizers.available()) == present
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda m, *a: None if m == module else real(m, *a))
-    assert name not in registry.available()
+    registry._installed.cache_clear()  # looked up once per process
+    try:
+        assert name not in registry.available()
+    finally:
+        monkeypatch.undo()
+        registry._installed.cache_clear()
+    assert (name in registry.available()) == present
 
 
 def test_pyswarms_leaves_logging_and_the_working_directory_alone(tmp_path, monkeypatch):
