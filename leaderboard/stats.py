@@ -49,14 +49,16 @@ from __future__ import annotations
 
 import contextlib
 import gc
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["summarise", "holm", "kruskal", "dunn", "compare", "paired_comparison", "unpaired_comparison", "Comparison",
-           "TESTS", "ROPE_FRACTION", "POSTERIOR_THRESHOLD", "convergence_measures", "STALL_BATCHES",
+__all__ = ["summarise", "holm", "kruskal", "dunn", "compare", "compare_many", "paired_comparison", "unpaired_comparison",
+           "Comparison", "TESTS", "ROPE_FRACTION", "POSTERIOR_THRESHOLD", "convergence_measures", "STALL_BATCHES",
            "signed_rank_posterior", "shift_posterior", "hodges_lehmann", "superiority", "spearman"]
 
 #: Batches without improvement that make a stall (LMPSO's default ``stagnation_iters``).
@@ -135,6 +137,27 @@ def compare(candidate: pd.Series, reference: pd.Series, *, paired: bool, seed: i
         Seeds the bootstrap intervals and the posterior samples.
     """
     return (paired_comparison if paired else unpaired_comparison)(candidate, reference, seed)
+
+
+def compare_many(jobs: Sequence[tuple[pd.Series, pd.Series, bool]], *, seed: int = 0, threads: int | None = None
+                 ) -> list[Comparison]:
+    """:func:`compare` of each ``(candidate, reference, paired)`` of ``jobs``, in their order.
+
+    The comparisons run on ``threads`` threads (default: one per core this process may use, at
+    most one per job): each is seeded on its own, so the results are those of a loop, to the bit,
+    and their bootstraps' sorts, array arithmetic and matrix products release the GIL.
+    """
+    if threads is None:
+        from thermal_env.lanes import available_cores
+
+        threads = available_cores()
+    if threads < 1:
+        raise ValueError(f"threads must be >= 1, got {threads}")
+    threads = min(threads, len(jobs))
+    if threads <= 1:
+        return [compare(candidate, reference, paired=paired, seed=seed) for candidate, reference, paired in jobs]
+    with ThreadPoolExecutor(threads) as pool:
+        return list(pool.map(lambda job: compare(job[0], job[1], paired=job[2], seed=seed), jobs))
 
 
 def _verdict(posterior: tuple[float, float, float]) -> str:

@@ -188,7 +188,7 @@ def comparisons(runs: pd.DataFrame, reference: str = "lmpso", kind: str = kinds.
     """
     data = runs[runs["track"] == track]
     ok = data[data["status"] == "ok"]
-    rows = []
+    names, jobs = [], []
     for mode in modes:
         in_mode = ok[ok["mode"] == mode]
         costs = {c: g.set_index("seed")["cost"] for c, g in in_mode[in_mode["kind"] == kind].groupby("controller")}
@@ -199,8 +199,10 @@ def comparisons(runs: pd.DataFrame, reference: str = "lmpso", kind: str = kinds.
         for controller, series in costs.items():
             if controller == reference:
                 continue
-            c = stats.compare(series, costs[reference], paired=paired_by_seed(in_mode, controller, reference))
-            rows.append({"mode": mode, "controller": controller, **comparison_row(c)})
+            names.append((mode, controller))
+            jobs.append((series, costs[reference], paired_by_seed(in_mode, controller, reference)))
+    rows = [{"mode": mode, "controller": controller, **comparison_row(c)}
+            for (mode, controller), c in zip(names, stats.compare_many(jobs), strict=True)]
     table = pd.DataFrame(rows, columns=["mode", "controller", *COMPARISON_COLUMNS])
     adjusted = stats.holm({i: p for i, p in enumerate(table["p_vs_ref"])})
     table["p_vs_ref_holm"] = [adjusted[i] for i in range(len(table))]

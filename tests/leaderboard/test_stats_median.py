@@ -34,3 +34,18 @@ def test_hodges_lehmann_keeps_its_types():
     assert stats.hodges_lehmann(np.array([1.0, 2.0]), np.array([0.5])) == 1.0
     batch = stats.hodges_lehmann(np.ones((4, 3)), np.zeros((4, 2)))
     assert batch.shape == (4,) and np.all(batch == 1.0)
+
+
+def test_compare_many_on_threads_is_the_loop_to_the_bit():
+    import pandas as pd
+    import pytest
+
+    rng = np.random.default_rng(3)
+    jobs = [(pd.Series(rng.lognormal(12, 0.3, n)), pd.Series(rng.lognormal(12, 0.3, 12)), paired)
+            for n, paired in ((12, True), (7, False), (12, False), (3, True), (12, False))]
+    loop = [stats.compare(a, b, paired=p, seed=4) for a, b, p in jobs]
+    assert stats.compare_many(jobs, seed=4, threads=3) == loop
+    assert stats.compare_many(jobs, seed=4, threads=1) == loop
+    assert stats.compare_many([], threads=2) == []
+    with pytest.raises(ValueError, match="threads"):
+        stats.compare_many(jobs, threads=0)
