@@ -95,13 +95,13 @@ def evaluate_claims(runs: pd.DataFrame, claims: tuple[Claim, ...] = CLAIMS,
     second family that shares claims with the first (:func:`constriction_line`) reuses them.
     """
     known = {} if known is None else known
+    tested = [(claim, _series(runs, claim.candidate, claim), _series(runs, claim.comparator, claim)) for claim in claims]
+    tested = [(claim, cand, comp) for claim, cand, comp in tested if len(cand) >= 2 and len(comp) >= 2]
+    todo = {claim: (cand, comp) for claim, cand, comp in tested if claim not in known}  # on threads, at once
+    jobs = [(cand, comp, paired_by_seed(runs, claim.candidate, claim.comparator)) for claim, (cand, comp) in todo.items()]
+    known.update(zip(todo, stats.compare_many(jobs), strict=True))
     rows = []
-    for claim in claims:
-        cand, comp = _series(runs, claim.candidate, claim), _series(runs, claim.comparator, claim)
-        if len(cand) < 2 or len(comp) < 2:
-            continue
-        if claim not in known:
-            known[claim] = stats.compare(cand, comp, paired=paired_by_seed(runs, claim.candidate, claim.comparator))
+    for claim, cand, comp in tested:
         c = known[claim]
         target = float(np.median(comp)) * (1.0 - claim.fraction) if claim.fraction else np.nan
         floor = physical_floor(claim.mode).get(claim.metric, np.nan) if claim.fraction else np.nan
