@@ -72,16 +72,19 @@ def robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> pd.
     by = {c: g.set_index("seed")["robust_test_mean"] for c, g in tuned.groupby("controller")}
     own = {c: g.set_index("seed")["robust_test_mean"] for c, g in nominal.groupby("controller")}
     identity = {(track, c): g.iloc[0] for (track, c), g in scored.groupby(["track", "controller"])}
-    rows = []
+    rows, slots, jobs = [], [], []  # the comparisons run at once (stats.compare_many), then fill their rows
     for controller, series in by.items():
-        row = {"controller": controller}
+        rows.append({"controller": controller})
         if controller != reference and reference in by:
             paired = coupled(identity["robust", controller], identity["robust", reference])
-            row.update(test_mean_cells(series, by[reference], paired))
+            slots.append((len(rows) - 1, ""))
+            jobs.append((series, by[reference], paired))
         if controller in own:
             paired = coupled(identity["robust", controller], identity["main", controller])
-            row.update({f"{k}_own": v for k, v in test_mean_cells(series, own[controller], paired).items()})
-        rows.append(row)
+            slots.append((len(rows) - 1, "_own"))
+            jobs.append((series, own[controller], paired))
+    for (row, suffix), c in zip(slots, stats.compare_many(jobs), strict=True):
+        rows[row].update({f"{k}{suffix}": v for k, v in _cells(c).items()})
     return add_holm(pd.DataFrame(rows), ("p", "p_own"))
 
 
@@ -89,7 +92,10 @@ def test_mean_cells(candidate: pd.Series, reference: pd.Series, paired: bool) ->
     """A comparison of test means (``stats.compare``), as the robust tables' cells: the test, the
     candidate's runs, the pairs (0 unpaired) and the reference's runs used, p, the shift and its interval, the verdict and
     its posterior probability."""
-    c = stats.compare(candidate, reference, paired=paired)
+    return _cells(stats.compare(candidate, reference, paired=paired))
+
+
+def _cells(c: stats.Comparison) -> dict:
     return {"test": c.test, "n": c.n, "n_pairs": c.n if c.paired else 0, "n_ref": c.n_reference, "p": c.p_value,
             "diff": c.median_diff, "low": c.median_diff_ci[0], "high": c.median_diff_ci[1], "verdict": c.verdict,
             "posterior": max(c.posterior)}
