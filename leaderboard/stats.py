@@ -56,6 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from scipy import stats
+from threadpoolctl import threadpool_limits
 
 __all__ = ["summarise", "holm", "kruskal", "dunn", "compare", "compare_many", "paired_comparison", "unpaired_comparison",
            "Comparison", "TESTS", "ROPE_FRACTION", "POSTERIOR_THRESHOLD", "convergence_measures", "STALL_BATCHES",
@@ -144,8 +145,9 @@ def compare_many(jobs: Sequence[tuple[pd.Series, pd.Series, bool]], *, seed: int
     """:func:`compare` of each ``(candidate, reference, paired)`` of ``jobs``, in their order.
 
     The comparisons run on ``threads`` threads (default: one per core this process may use, at
-    most one per job): each is seeded on its own, so the results are those of a loop, to the bit,
-    and their bootstraps' sorts, array arithmetic and matrix products release the GIL.
+    most one per job), with one BLAS thread each: each is seeded on its own, so the results are
+    those of a loop, to the bit, and their bootstraps' sorts, array arithmetic and matrix products
+    release the GIL.
     """
     if threads is None:
         from thermal_env.lanes import available_cores
@@ -154,10 +156,14 @@ def compare_many(jobs: Sequence[tuple[pd.Series, pd.Series, bool]], *, seed: int
     if threads < 1:
         raise ValueError(f"threads must be >= 1, got {threads}")
     threads = min(threads, len(jobs))
-    if threads <= 1:
-        return [compare(candidate, reference, paired=paired, seed=seed) for candidate, reference, paired in jobs]
-    with ThreadPoolExecutor(threads) as pool:
-        return list(pool.map(lambda job: compare(job[0], job[1], paired=job[2], seed=seed), jobs))
+    # One BLAS thread: the posteriors' small matrix products (10 000 x 30 by 30 x 30) took 25 ms
+    # instead of 5 on a loaded machine waking OpenBLAS's threads; each element is still one
+    # thread's dot product, the same bits.
+    with threadpool_limits(limits=1, user_api="blas"):
+        if threads <= 1:
+            return [compare(candidate, reference, paired=paired, seed=seed) for candidate, reference, paired in jobs]
+        with ThreadPoolExecutor(threads) as pool:
+            return list(pool.map(lambda job: compare(job[0], job[1], paired=job[2], seed=seed), jobs))
 
 
 def _verdict(posterior: tuple[float, float, float]) -> str:
@@ -220,17 +226,22 @@ def _pairwise(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def hodges_lehmann(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """The Hodges-Lehmann shift of ``x`` against ``y``: the median of all differences x_i - y_j."""
     x, y = np.moveaxis(np.asarray(x, dtype=float), axis, -1), np.moveaxis(np.asarray(y, dtype=float), axis, -1)
-    shift = _median_last(_pairwise(x, y))
+    shift = _median_last(_pairwise(x, y), overwrite=True)
     return float(shift) if np.ndim(shift) == 0 else shift
 
 
-def _median_last(d: np.ndarray) -> np.ndarray:
+def _median_last(d: np.ndarray, overwrite: bool = False) -> np.ndarray:
     """``np.median(d, axis=-1)`` to the bit, by a sort: numpy's partition at the two middle
-    positions is 3-10 times slower than its (SIMD) sort on the bootstrap's 2 000 rows."""
+    positions is 3-10 times slower than its (SIMD) sort on the bootstrap's 2 000 rows. With
+    ``overwrite``, ``d`` (a temporary) is sorted in place instead of copied."""
     size = d.shape[-1]
     if size == 0:
         return np.median(d, axis=-1)
-    ordered = np.sort(d, axis=-1)  # NaN sorts last, as np.median's partition puts it
+    if overwrite and d.flags.writeable:
+        ordered = d
+        ordered.sort(axis=-1)
+    else:
+        ordered = np.sort(d, axis=-1)  # NaN sorts last, as np.median's partition puts it
     half = size // 2
     # np.median's own last step: the mean of the middle one or two order statistics
     shift = np.mean(ordered[..., half - 1 + size % 2:half + 1], axis=-1)

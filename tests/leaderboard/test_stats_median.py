@@ -24,6 +24,7 @@ def test_median_by_sort_is_np_median_to_the_bit():
             warnings.simplefilter("ignore", RuntimeWarning)
             want = np.asarray(np.median(d, axis=-1))
         got = np.asarray(stats._median_last(d))
+        assert np.array_equal(np.asarray(stats._median_last(d.copy(), overwrite=True)), got, equal_nan=True)
         assert got.shape == want.shape
         assert np.array_equal(np.isnan(got), np.isnan(want))
         assert np.array_equal(got[~np.isnan(got)].view(np.int64), want[~np.isnan(want)].view(np.int64))
