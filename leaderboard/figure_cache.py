@@ -145,10 +145,14 @@ def _up_to_date(entry: Path, key: str, path: Path) -> bool:
 
 
 def _record(entry: Path, key: str, path: Path) -> None:
-    entry.parent.mkdir(parents=True, exist_ok=True)
-    tmp = entry.with_name(f"{entry.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps({"key": key, "png_sha256": _file_sha256(path)}) + "\n")
-    os.replace(tmp, entry)
+    """Keep ``key`` for the PNG just drawn; a store that cannot be written only loses the skip."""
+    try:
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        tmp = entry.with_name(f"{entry.name}.tmp{os.getpid()}")
+        tmp.write_text(json.dumps({"key": key, "png_sha256": _file_sha256(path)}) + "\n")
+        os.replace(tmp, entry)
+    except OSError:
+        pass
 
 
 def cached(func: Callable[..., None]) -> Callable[..., None]:

@@ -95,3 +95,12 @@ def test_a_real_figure_is_kept_byte_for_byte(tmp_path):
 def test_cached_needs_a_path_parameter():
     with pytest.raises(ValueError, match="path"):
         figure_cache.cached(lambda values: None)
+
+
+def test_a_store_it_cannot_write_only_loses_the_skip(tmp_path):
+    (tmp_path / "store").mkdir()
+    (tmp_path / "store" / "figures").write_text("a file where the directory would be")
+    draw, calls = _counting()
+    draw({"a": 1.0}, tmp_path / "fig.png")
+    draw({"a": 1.0}, tmp_path / "fig.png")
+    assert len(calls) == 2 and (tmp_path / "fig.png").is_file()
