@@ -9,7 +9,8 @@ everything the picture depends on:
 * the function (its module and qualified name) and the code of its module's import closure
   within the project's packages (``thermal_env.provenance``: comments and docstrings excluded;
   ``plots`` simulates the plant for the step responses, so ``thermal_env``'s kernel is in it),
-* the versions of the libraries that draw or compute it (:data:`LIBRARIES`) and matplotlib's
+* the versions of the libraries that draw or compute it (:data:`LIBRARIES`), of Python and of
+  the zlib that compresses the PNG, the font file of the default text, and matplotlib's
   ``rcParams`` (a ``matplotlibrc`` changes them),
 * every argument but ``path``, by value: arrays by dtype, shape and bytes, floats by their bits,
   mappings in their order (the legend's), dataclasses field by field, pandas objects with their
@@ -30,6 +31,8 @@ import inspect
 import json
 import os
 import struct
+import sys
+import zlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -68,7 +71,7 @@ def figure_key(func: Callable, arguments: Mapping[str, object]) -> str:
     import matplotlib
 
     digest = hashlib.sha256()
-    digest.update(f"{func.__module__}:{func.__qualname__}\n".encode())
+    digest.update(f"{func.__module__}:{func.__qualname__}\n{_platform()}\n".encode())
     digest.update(json.dumps({"code": _code(func.__module__), "libraries": library_versions(LIBRARIES)},
                              sort_keys=True).encode())
     # the raw values: reading "backend" through rcParams would resolve it (and import pyplot);
@@ -79,6 +82,14 @@ def figure_key(func: Callable, arguments: Mapping[str, object]) -> str:
         digest.update(f"\0{name}=".encode())
         _feed(digest, value)
     return digest.hexdigest()
+
+
+@functools.cache
+def _platform() -> str:
+    """Python, the zlib that compresses the PNG, and the font file that draws the default text."""
+    from matplotlib.font_manager import FontProperties, findfont
+
+    return f"python {sys.version}; zlib {zlib.ZLIB_RUNTIME_VERSION}; font {findfont(FontProperties())}"
 
 
 @functools.cache  # per process: a module's code does not change under a running leaderboard
