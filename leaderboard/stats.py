@@ -47,14 +47,19 @@ Friedman test would block on the seed, the pairing found arbitrary above.)
 
 from __future__ import annotations
 
+import contextlib
+import gc
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy import stats
+from threadpoolctl import threadpool_limits
 
-__all__ = ["summarise", "holm", "kruskal", "dunn", "compare", "paired_comparison", "unpaired_comparison", "Comparison",
-           "TESTS", "ROPE_FRACTION", "POSTERIOR_THRESHOLD", "convergence_measures", "STALL_BATCHES",
+__all__ = ["summarise", "holm", "kruskal", "dunn", "compare", "compare_many", "paired_comparison", "unpaired_comparison",
+           "Comparison", "TESTS", "ROPE_FRACTION", "POSTERIOR_THRESHOLD", "convergence_measures", "STALL_BATCHES",
            "signed_rank_posterior", "shift_posterior", "hodges_lehmann", "superiority", "spearman"]
 
 #: Batches without improvement that make a stall (LMPSO's default ``stagnation_iters``).
@@ -135,6 +140,32 @@ def compare(candidate: pd.Series, reference: pd.Series, *, paired: bool, seed: i
     return (paired_comparison if paired else unpaired_comparison)(candidate, reference, seed)
 
 
+def compare_many(jobs: Sequence[tuple[pd.Series, pd.Series, bool]], *, seed: int = 0, threads: int | None = None
+                 ) -> list[Comparison]:
+    """:func:`compare` of each ``(candidate, reference, paired)`` of ``jobs``, in their order.
+
+    The comparisons run on ``threads`` threads (default: one per core this process may use, at
+    most one per job), with one BLAS thread each: each is seeded on its own, so the results are
+    those of a loop, to the bit, and their bootstraps' sorts, array arithmetic and matrix products
+    release the GIL.
+    """
+    if threads is None:
+        from thermal_env.lanes import available_cores
+
+        threads = available_cores()
+    if threads < 1:
+        raise ValueError(f"threads must be >= 1, got {threads}")
+    threads = min(threads, len(jobs))
+    # One BLAS thread: the posteriors' small matrix products (10 000 x 30 by 30 x 30) took 25 ms
+    # instead of 5 on a loaded machine waking OpenBLAS's threads; each element is still one
+    # thread's dot product, the same bits.
+    with threadpool_limits(limits=1, user_api="blas"):
+        if threads <= 1:
+            return [compare(candidate, reference, paired=paired, seed=seed) for candidate, reference, paired in jobs]
+        with ThreadPoolExecutor(threads) as pool:
+            return list(pool.map(lambda job: compare(job[0], job[1], paired=job[2], seed=seed), jobs))
+
+
 def _verdict(posterior: tuple[float, float, float]) -> str:
     return next((name for name, prob in zip(("worse", "equivalent", "better"), posterior, strict=True)
                  if prob >= POSTERIOR_THRESHOLD), "undecided")
@@ -195,8 +226,26 @@ def _pairwise(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def hodges_lehmann(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray | float:
     """The Hodges-Lehmann shift of ``x`` against ``y``: the median of all differences x_i - y_j."""
     x, y = np.moveaxis(np.asarray(x, dtype=float), axis, -1), np.moveaxis(np.asarray(y, dtype=float), axis, -1)
-    shift = np.median(_pairwise(x, y), axis=-1)
+    shift = _median_last(_pairwise(x, y), overwrite=True)
     return float(shift) if np.ndim(shift) == 0 else shift
+
+
+def _median_last(d: np.ndarray, overwrite: bool = False) -> np.ndarray:
+    """``np.median(d, axis=-1)`` to the bit, by a sort: numpy's partition at the two middle
+    positions is 3-10 times slower than its (SIMD) sort on the bootstrap's 2 000 rows. With
+    ``overwrite``, ``d`` (a temporary) is sorted in place instead of copied."""
+    size = d.shape[-1]
+    if size == 0:
+        return np.median(d, axis=-1)
+    if overwrite and d.flags.writeable:
+        ordered = d
+        ordered.sort(axis=-1)
+    else:
+        ordered = np.sort(d, axis=-1)  # NaN sorts last, as np.median's partition puts it
+    half = size // 2
+    # np.median's own last step: the mean of the middle one or two order statistics
+    shift = np.mean(ordered[..., half - 1 + size % 2:half + 1], axis=-1)
+    return np.where(np.isnan(ordered[..., -1]), np.nan, shift)
 
 
 def superiority(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray | float:
@@ -306,7 +355,24 @@ def dunn(groups: dict[str, np.ndarray]) -> pd.DataFrame:
 
     clean = _clean_groups(groups)
     long = pd.DataFrame([(name, value) for name, values in clean.items() for value in values], columns=["group", "value"])
-    return scikit_posthocs.posthoc_dunn(long, val_col="value", group_col="group", p_adjust="holm")
+    with _young_objects_only():
+        return scikit_posthocs.posthoc_dunn(long, val_col="value", group_col="group", p_adjust="holm")
+
+
+@contextlib.contextmanager
+def _young_objects_only():
+    """Keep the objects alive now out of explicit full collections: statsmodels' Holm correction
+    calls ``gc.collect()``, which walks every object of the process, 0.4 s with the leaderboard's
+    records loaded. Frozen objects are kept, not freed; unfrozen on the way out. Nothing is
+    frozen if the caller froze objects already (its freeze is its own)."""
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def convergence_measures(history, popsize: int) -> tuple[float, float]:

@@ -30,7 +30,7 @@ class CloneKind(RunKind):
     """
 
     name = "clone"
-    order = 4
+    order = 3  # beside the RL agents: the tables sort the two kinds together by name
     libraries = ("numpy", "numba", "gymnasium", "stable-baselines3", "torch")
 
     @staticmethod
