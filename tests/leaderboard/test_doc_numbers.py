@@ -153,6 +153,30 @@ def _box_checks() -> list[Check]:
     return checks
 
 
+@functools.cache
+def clone_curve(name: str, seed: int) -> list[float]:
+    """The committed clone's nominal ITAE / floor after each DAgger iteration (its training.json)."""
+    import json
+
+    info = json.loads((ROOT / "results" / "rl" / name / f"seed-{seed}" / "training.json").read_text())
+    return [p["itae_over_floor"] for p in info["curve"]]
+
+
+CLONE_NAMES = ("clone_mpc_heater", "clone_fuzzy_gains_residual", "clone_fuzzy_gains_wide")
+
+
+def _clone_checks() -> list[Check]:
+    seed_cells = r" \| ".join([", ".join([NUM] * 5) + rf", \*\*{NUM}\*\*"] * 5)
+    checks = [Check(BASE, rf"\| `{name}` \| {seed_cells} \|",
+                    lambda name=name: [v for seed in range(5) for v in clone_curve(name, seed)],
+                    f"{name}'s nominal ITAE / floor per DAgger iteration") for name in CLONE_NAMES]
+    checks += [Check(BASE, rf"\| `{name}` \| {NUM} \[{NUM}, {NUM}\] \|",
+                     lambda name=name: [f(finals) for finals in [[clone_curve(name, s)[-1] for s in range(5)]]
+                                        for f in (np.median, min, max)],
+                     f"{name}'s final nominal ITAE / floor over seeds") for name in CLONE_NAMES]
+    return checks
+
+
 CHECKS: list[Check] = [
     # docs/benchmark.md
     Check(BENCH, rf"the\s+main experiment's tuned gain sets have Kd0 = {NUM}-{NUM} \(the interquartile range, up to{S}{NUM}\)",
@@ -203,7 +227,10 @@ CHECKS: list[Check] = [
           lambda: [n_main() - 1, 4 * (n_main() - 1)], "the main family's size"),
     Check(BOARD, rf"every RL agent and budget against LMPSO, in each mode \({NUM} x 4 = {NUM}\)",
           lambda: [n_rl(), 4 * n_rl()], "the RL family's size"),
+    Check(BOARD, rf"every DAgger clone \(`baselines/clone.py`\) against LMPSO, in each mode \({NUM} x 4 = {NUM}\)",
+          lambda: [len(CLONE_NAMES), 4 * len(CLONE_NAMES)], "the clone family's size"),
     # docs/baselines.md
+    *_clone_checks(),
     Check(BASE, rf"\| \*\*10\*\* \| \*\*{NUM}\*\* \| {NUM} \| {NUM} \|",
           lambda: [single("smith_predictor", "robust_train_mean"),
                    single("smith_predictor", "itae") / floor_of("nominal")["itae"], single("smith_predictor", "overshoot_pct")],
@@ -412,6 +439,11 @@ EXEMPT: list[Exempt] = [
     Exempt(BASE, r"near -1 \(Kp and Ki near 0\), and the heater stays below 23\..*?on four seeds\)\.",
            "an inspection of the wide SAC agents' nominal actions (needs torch and the policies; in no committed table)"),
     Exempt(BASE, r"ranks them, n = 5 per agent", "the number of seeds"),
+    Exempt(BASE, section("Cloned bounds (DAgger)"),
+           "the protocol's settings (definitions: baselines.clone.CloneRecipe) and the expert's provenance; the modes "
+           "table, the clip fractions and the times: the output of benchmarks/clone_bounds.py on the committed clones, "
+           "run on 2026-12-16 (evaluating them needs torch; the wall times depend on the machine's load); its "
+           "iteration table and nominal medians are checked above"),
     Exempt(BASE, r"and 3 000 episodes for its 15 trainings", "the long budget and SAC's trainings (3 agents x 5 seeds)"),
     # docs/optimizers.md
     Exempt(OPT, section("Optimisers"), "an example's budget and population"),
