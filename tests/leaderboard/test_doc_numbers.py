@@ -399,6 +399,9 @@ EXEMPT: list[Exempt] = [
     Exempt(BOARD, section("The tests"), "the tests' definitions (levels, resamples, ROPE); its timings name "
            "benchmarks/bench_stats.py and the date; the count of comparisons is approximate"),
     Exempt(BOARD, r"^\| family \| comparisons.*?\| not yet written \|", "the families' definitions"),
+    Exempt(BOARD, section("The families"), "the families' definitions: their sizes under the default plan"),
+    Exempt(BOARD, section("A rerun served by the store"), "a dated measurement (benchmarks/bench_leaderboard.py --phases)"),
+    Exempt(BOARD, section("The computed path"), "a dated reading of the store records' wall times"),
     Exempt(BOARD, section("The paper's claims"), "the paper's claimed numbers and the verdict rule's levels"),
     Exempt(BOARD, section("Resume, run key, failures and faults"), "exit codes, retry counts; one dated timing"),
     Exempt(BOARD, section("Parallel runs and Dask clusters"), "addresses of an example and default counts"),
