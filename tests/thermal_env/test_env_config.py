@@ -174,8 +174,8 @@ def test_the_rollouts_take_the_config():
 def test_the_rl_recipes_env_kwargs_are_the_committed_agents():
     zoo = pytest.importorskip("baselines.zoo")
     rl = pytest.importorskip("baselines.rl")
-    configs = sorted((ROOT / "results" / "rl").glob("*/seed-*/config.json"))
-    assert len(configs) == len(rl.AGENTS) * len(rl.SEEDS)
+    configs = sorted(p for agent in rl.AGENTS for p in (ROOT / "results" / "rl" / agent).glob("seed-*/config.json"))
+    assert len(configs) == len(rl.AGENTS) * len(rl.SEEDS)  # the DAgger clones beside them have recipes of their own
     for path in configs:
         saved = json.loads(path.read_text())
         r = rl.recipe(saved["name"], seed=saved["seed"])
