@@ -115,9 +115,19 @@ class ThermalFOPDTEnv(gym.Env):
 
     ## Rewards
 
-    Minus the increase of the cost :math:`J = \sum t_k |e_k| T_s + 10^{-3} \sum u_k^2 T_s`
-    over the step's samples, divided by ``REWARD_SCALE`` = 1e4, so that
-    ``REWARD_SCALE * episode_return == -evaluate(...)["cost"]`` for the same controller.
+    ``reward="cost"`` (the default): minus the increase of the cost
+    :math:`J = \sum t_k |e_k| T_s + 10^{-3} \sum u_k^2 T_s` over the step's samples, divided by
+    ``REWARD_SCALE`` = 1e4, so that ``REWARD_SCALE * episode_return == -evaluate(...)["cost"]``
+    for the same controller. Its weight t grows tenfold over the episode: the same error costs
+    ten times more at 1000 s than at 100 s.
+
+    ``reward="abs_error"``: a shaped, stationary training reward, minus the mean normalised
+    absolute error over the step's samples, :math:`-\sum_k |r - y_k| T_s / (|r - y_0| \Delta t)`
+    (:math:`\Delta t` the step's duration, y the true temperature): -1 per step far from r, 0
+    on it, the same weight at every time and for any control interval. No control-effort term.
+
+    Whatever the reward, the score is the benchmark's cost: ``info["metrics"]`` at the end of
+    the episode (``info["metrics"]["cost"]``) does not depend on it.
 
     ## Starting State
 
@@ -174,6 +184,7 @@ class ThermalFOPDTEnv(gym.Env):
     * ``noise_std_c`` (0.0): standard deviation of the measurement noise, degC.
     * ``observation`` ("default"): "default" (the five entries) or "markov" (with the dead-time
       pipeline, see Observation Space).
+    * ``reward`` ("cost"): the training reward, "cost" or "abs_error" (see Rewards).
     * ``markov_window_s`` (None): with ``observation="markov"``, the seconds of past commands to
       append (n = ceil(window / control interval)); by default the scenario's dead time. Fix it
       to run an agent trained on one dead time on plants with another: its observation keeps
@@ -231,6 +242,9 @@ class ThermalFOPDTEnv(gym.Env):
         source = "phi" if self.action_type == "gains" else "heater"
         self._loop = ClosedLoop(self.scenario, self.gains, source=source,
                                 record=render_mode is not None or config.observation == "markov")
+        self.reward_type = config.reward
+        self._reward_is_cost = config.reward == "cost"
+        self._step_size_c = abs(self.scenario.step_c)  # never 0: a Scenario refuses setpoint_c == ambient_c
         self._needs_reset = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -256,9 +270,14 @@ class ThermalFOPDTEnv(gym.Env):
         if self.action_type == "heater":
             act = self._u_min + (act[0] + 1.0) * 0.5 * (self._u_max - self._u_min)
         loop = self._loop
-        cost_before = loop.cost
-        loop.advance(self.steps_per_action, act)
-        reward = -(loop.cost - cost_before) / REWARD_SCALE
+        if self._reward_is_cost:
+            cost_before = loop.cost
+            loop.advance(self.steps_per_action, act)
+            reward = -(loop.cost - cost_before) / REWARD_SCALE
+        else:
+            iae_before = loop.iae
+            ran = loop.advance(self.steps_per_action, act)
+            reward = abs_error_reward(loop.iae, iae_before, self._step_size_c, ran * self.scenario.sample_time_s)
         truncated = loop.done
         info: dict[str, Any] = {}
         if truncated:
@@ -296,6 +315,15 @@ class ThermalFOPDTEnv(gym.Env):
         # a fixed order of draws, so that a seed gives the same plant whatever the dict's order
         drawn = {key: self.np_random.uniform(*self.randomize[key]) for key in _RANDOMIZE_KEYS if key in self.randomize}
         return dataclasses.replace(self.scenario, plant=dataclasses.replace(self.scenario.plant, **drawn))
+
+
+def abs_error_reward(iae_after, iae_before, step_size_c: float, duration_s):
+    """The ``"abs_error"`` reward of a step: minus the mean of |r - y| / |step| over its ``duration_s``.
+
+    ``iae_after`` and ``iae_before`` are the IAE (degC s) after and before the step, floats or
+    arrays (the vector env's lanes): one formula for both envs, so that they give the same bits.
+    """
+    return -(iae_after - iae_before) / (step_size_c * duration_s)
 
 
 def _check_randomize(randomize, scenario: Scenario) -> dict[str, tuple[float, float]]:

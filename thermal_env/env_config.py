@@ -28,12 +28,14 @@ import numpy as np
 from .gains import DEFAULT_GAINS, as_gain_array
 from .spec import HORIZON_S, N_SAMPLES, SAMPLE_TIME_S
 
-__all__ = ["EnvConfig", "as_env_config", "ACTION_TYPES", "OBSERVATIONS"]
+__all__ = ["EnvConfig", "as_env_config", "ACTION_TYPES", "OBSERVATIONS", "REWARDS"]
 
 #: What an action is: fuzzy corrections of a PID's gains, or the heater command itself.
 ACTION_TYPES: tuple[str, ...] = ("gains", "heater")
 #: What the agent sees: the five entries, or those and the dead-time pipeline.
 OBSERVATIONS: tuple[str, ...] = ("default", "markov")
+#: What the agent is rewarded with: minus the benchmark's cost increment, or a shaped, stationary error.
+REWARDS: tuple[str, ...] = ("cost", "abs_error")
 
 
 def _is_real(value: Any) -> bool:
@@ -78,6 +80,18 @@ class EnvConfig:
         the scenario's horizon (the env checks that); ``None``: the plant's dead time. Fix it to
         keep an agent's input size on plants with other dead times. Ignored with
         ``observation="default"``.
+    reward : {"cost", "abs_error"}
+        The training reward; the score is always the benchmark's cost, ``info["metrics"]["cost"]``,
+        whatever the reward. ``"cost"`` (the default): minus the step's increase of the cost J
+        (ITAE + 1e-3 ISU) over ``REWARD_SCALE``, so that the return is -J / 1e4; its ITAE weight
+        t grows tenfold over the episode, so a unit of error late costs ten times one early.
+        ``"abs_error"``: minus the mean normalised absolute error over the step's samples,
+        ``-sum |r - y_k| Ts / (|step| * interval)``, on the true (noise-free) temperature: the
+        ITAE's integrand without its weight t, the same for an error at any time (stationary),
+        about -1 per step while y is far from r and 0 on it, whatever the control interval. Over
+        the interval rather than at its end, so that an overshoot between two decisions is
+        seen at any interval. It leaves out the control effort (1e-3 ISU, at most a few percent
+        of the cost of a good controller).
 
     Raises
     ------
@@ -103,6 +117,7 @@ class EnvConfig:
     noise_std_c: float = 0.0
     observation: str = "default"
     markov_window_s: float | None = None
+    reward: str = "cost"
 
     def __post_init__(self) -> None:
         if not isinstance(self.action_type, str) or self.action_type not in ACTION_TYPES:
@@ -128,6 +143,8 @@ class EnvConfig:
                 raise ValueError(f"markov_window_s must be a number of seconds > 0 (at most the horizon, "
                                  f"{HORIZON_S:g} s on SPEC's set-up), or None (the plant's dead time), got {window!r}")
             object.__setattr__(self, "markov_window_s", float(window))
+        if not isinstance(self.reward, str) or self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
 
     # ------------------------------------------------------------------ derived quantities
 

@@ -213,6 +213,11 @@ class ClosedLoop:
         """J so far: ITAE + GAMMA ISU over the samples run."""
         return self._get("itae") + GAMMA * self._get("isu")
 
+    @property
+    def iae(self) -> float:
+        """IAE so far, the sum of |r - y_k| Ts over the samples run, on the true temperature."""
+        return self._get("iae")
+
     def observation(self) -> tuple[float, float, float, float, float]:
         """``(e, ec, integral, u_prev, t / H)`` at the next sample, as the env observes them."""
         # one read of the rows the observation needs (the env calls this every step)
@@ -303,6 +308,12 @@ class ClosedLoops:
     @property
     def k(self) -> int:
         return int(self._state[_ROW["k"] * self.n])
+
+    @property
+    def iae(self) -> np.ndarray:
+        """(n,): each lane's IAE so far (:attr:`ClosedLoop.iae`), a fresh array."""
+        row = _ROW["iae"]
+        return self._state[row * self.n:(row + 1) * self.n].copy()
 
     @property
     def done(self) -> bool:

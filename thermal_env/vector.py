@@ -8,7 +8,7 @@ single envs in a ``SyncVectorEnv`` seeded alike (``tests/thermal_env/test_vector
 
 * Arguments: ``num_envs`` and the single env's, for every env: ``mode`` and the agent interface,
   ``config=EnvConfig(...)`` or its fields as keywords (``action_type``, ``gains``,
-  ``control_interval_s``, ``noise_std_c``, ``observation``, ``markov_window_s``); ``randomize`` is not
+  ``control_interval_s``, ``noise_std_c``, ``observation``, ``markov_window_s``, ``reward``); ``randomize`` is not
   available (each env would need a plant of its own, and the lanes share one): use
   ``vectorization_mode="sync"``. For a policy scored on many plants, ``thermal_env.evaluate_policy_many``
   steps one episode per scenario in lockstep (``thermal_env.loop.ScenarioLoops``), each as a
@@ -33,7 +33,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .env import REWARD_SCALE, ThermalFOPDTEnv
+from .env import REWARD_SCALE, ThermalFOPDTEnv, abs_error_reward
 from .env_config import EnvConfig
 from .loop import ClosedLoops, metric_names
 
@@ -65,6 +65,7 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         self.max_episode_steps = max_episode_steps
         self.render_mode = None
         self._heater = t.action_type == "heater"
+        self._reward_is_cost = t.reward_type == "cost"
         self._loops = ClosedLoops(self.num_envs, t.scenario, t.gains, source="heater" if self._heater else "phi",
                                   record=t.pipeline_length > 0)
         self._metric_names = metric_names(t.scenario)
@@ -110,10 +111,17 @@ class ThermalFOPDTVectorEnv(VectorEnv):
         if self._heater:
             u_min, u_max = self._template.scenario.heater_limits
             act = u_min + (act + 1.0) * 0.5 * (u_max - u_min)
-        self._loops.advance(self._template.steps_per_action, act)
-        obs, after = self._observation()
-        rewards = -(after - self._cost) / REWARD_SCALE
-        self._cost = after.copy()
+        if self._reward_is_cost:
+            self._loops.advance(self._template.steps_per_action, act)
+            obs, after = self._observation()
+            rewards = -(after - self._cost) / REWARD_SCALE
+            self._cost = after.copy()
+        else:  # the single env's abs_error_reward on every lane
+            k_before, iae_before = self._loops.k, self._loops.iae
+            self._loops.advance(self._template.steps_per_action, act)
+            obs, _ = self._observation()
+            duration_s = (self._loops.k - k_before) * self._template.scenario.sample_time_s
+            rewards = abs_error_reward(self._loops.iae, iae_before, self._template._step_size_c, duration_s)
         self._steps += 1
         done = self._loops.done or (self.max_episode_steps is not None and self._steps >= self.max_episode_steps)
         info: dict[str, Any] = {}
