@@ -13,10 +13,11 @@ at 600 episodes and, for the promising variants, 3 000, with the learning curve 
    1/interval so that an update still spans 200 s of every env in five minibatches), observation
    scaling (``norm_obs`` off; ``norm_reward`` off) and action scaling (``log_std_init`` -1 and -3
    against -2; the MPC's commands span 61-200 of [0, 200], full heat for 42 s, so the range
-   cannot be narrowed). The recipe and the shaped reward go to 3 000 episodes at once.
+   cannot be narrowed).
 2. combinations: every stage-1 factor that beat the recipe at 600 episodes (median over seeds)
    at its best level, all together, and each with the shaped reward.
-3. the two best variants of stages 1-2 at 600 episodes, trained to 3 000.
+3. to 3 000 episodes: the best variant of stages 1-2 at 600 episodes, the recipe, the shaped
+   reward and the second best, in that order (each with both seeds).
 ``sac``: the committed SAC heater recipe against ``gradient_steps=-1`` (one gradient step per
 collected transition, SB3's ratio), seed 100, capped at ``--sac-episodes`` (default 200: about
 17 minutes alone, against 2.6 for 600 episodes of the committed recipe).
@@ -69,8 +70,6 @@ STAGE_1 = {
     "log_std_init=-1": {"log_std_init": -1.0},
     "log_std_init=-3": {"log_std_init": -3.0},
 }
-#: stage-1 variants trained to 3 000 episodes at once (their 600-episode point is on the same curve)
-STRAIGHT_TO_LONG = ("recipe", "reward=abs_error")
 #: the factors of stage 1, each with the labels of its levels other than the recipe's
 FACTORS = {"gamma": ("gamma=0.99", "gamma=0.95"), "interval": ("interval=2s", "interval=5s"),
            "norm_obs": ("norm_obs=off",), "norm_reward": ("norm_reward=off",),
@@ -228,18 +227,15 @@ def _parse(label: str) -> dict:
 
 def _tasks(stage: str, rows: list[dict], args) -> list[tuple]:
     if stage == "1":
-        return [("1", label, changes, seed, LONG if label in STRAIGHT_TO_LONG else SHORT, "ppo")
-                for label, changes in STAGE_1.items() for seed in TUNING_SEEDS]
+        return [("1", label, changes, seed, SHORT, "ppo") for label, changes in STAGE_1.items() for seed in TUNING_SEEDS]
     if stage == "2":
         return [("2", label, changes, seed, SHORT, "ppo") for label, changes in _combinations(rows).items()
                 for seed in TUNING_SEEDS]
     if stage == "3":
-        long_done = {r["variant"] for r in rows if r["kind"] == "training" and int(r["budget_episodes"]) == LONG}
         candidates = sorted({r["variant"] for r in rows if r["algo"] == "ppo" and r["stage"] in ("1", "2")},
                             key=lambda label: _median(rows, label))
-        chosen = [label for label in candidates if label not in STRAIGHT_TO_LONG][:2]
-        return [("3", label, _merge(label.split("+")), seed, LONG, "ppo") for label in chosen for seed in TUNING_SEEDS
-                if label not in long_done]
+        chosen = list(dict.fromkeys([*candidates[:1], "recipe", "reward=abs_error", *candidates[1:2]]))
+        return [("3", label, _merge(label.split("+")), seed, LONG, "ppo") for label in chosen for seed in TUNING_SEEDS]
     if stage == "sac":
         return [("sac", "gradient_steps=-1", {"gradient_steps": -1}, 100, args.sac_episodes, "sac"),
                 ("sac", "recipe", {}, 100, SHORT, "sac")]
@@ -265,7 +261,8 @@ def run(stage: str, args) -> None:
     print(f"stage {stage}: {len(tasks)} trainings to run", flush=True)
     start = time.perf_counter()
     context = multiprocessing.get_context("spawn")  # torch and the compiled kernel do not survive a fork
-    with ProcessPoolExecutor(args.jobs, mp_context=context) as pool:
+    pool = ProcessPoolExecutor(args.jobs, mp_context=context)
+    try:
         futures = [pool.submit(_one, *task, args.out) for task in tasks]
         for future in as_completed(futures):
             new = future.result()
@@ -273,6 +270,8 @@ def run(stage: str, args) -> None:
             final = new[-1]
             print(f"  {final['algo']} {final['variant']} seed {final['seed']}: {final['cost_over_floor']:.1f}x the "
                   f"floor at {final['episodes']} episodes, {final['train_seconds']} s", flush=True)
+    finally:  # on Ctrl-C too: the pending trainings are dropped, not waited for
+        pool.shutdown(wait=False, cancel_futures=True)
     print(f"stage {stage}: {len(tasks)} trainings in {time.perf_counter() - start:.0f} s", flush=True)
 
 
