@@ -15,7 +15,7 @@ at 600 episodes and, for the promising variants, 3 000, with the learning curve 
    against -2; the MPC's commands span 61-200 of [0, 200], full heat for 42 s, so the range
    cannot be narrowed).
 2. combinations: every stage-1 factor that beat the recipe at 600 episodes (median over seeds)
-   at its best level, all together, and each with the shaped reward.
+   at its best level, all together, and with the shaped reward if it is not among them.
 3. to 3 000 episodes: the best variant of stages 1-2 at 600 episodes, the recipe, the shaped
    reward and the second best, in that order (each with both seeds).
 ``sac``: the committed SAC heater recipe against ``gradient_steps=-1`` (one gradient step per
@@ -197,20 +197,21 @@ def _median(rows: list[dict], label: str, episodes: int = SHORT) -> float:
 
 
 def _combinations(rows: list[dict]) -> dict[str, dict]:
-    """Stage 2: the stage-1 levels that beat the recipe at 600 episodes, all together, and each with the shaped reward."""
+    """Stage 2 (two trainings per seed at most, for time): the levels that beat the recipe at 600 episodes
+    (median over seeds, the reward a factor too) all together, and, if the shaped reward is not among
+    them, the shaped reward with the others."""
     base = _median(rows, "recipe")
     best = []
-    for levels in FACTORS.values():
+    for levels in {"reward": ("reward=abs_error",), **FACTORS}.values():
         level = min(levels, key=lambda label: _median(rows, label))
         if _median(rows, level) < base:
             best.append(level)
+    others = [level for level in best if level != "reward=abs_error"]
     variants = {}
     if len(best) > 1:
         variants["+".join(best)] = _merge(best)
-    for level in best:
-        variants[f"reward=abs_error+{level}"] = _merge(["reward=abs_error", level])
-    if len(best) > 1:
-        variants["+".join(["reward=abs_error", *best])] = _merge(["reward=abs_error", *best])
+    if others and "reward=abs_error" not in best:
+        variants["+".join(["reward=abs_error", *others])] = _merge(["reward=abs_error", *others])
     return variants
 
 

@@ -53,10 +53,10 @@ def test_stage_two_combines_the_levels_that_beat_the_recipe():
     rows = [{"variant": label, "algo": "ppo", "kind": "curve", "episodes": "600", "seed": str(seed),
              "cost_over_floor": str(score)} for label, score in scores.items() for seed in d.TUNING_SEEDS]
     combos = d._combinations(rows)
-    assert list(combos) == ["gamma=0.99+log_std_init=-1", "reward=abs_error+gamma=0.99",
-                            "reward=abs_error+log_std_init=-1", "reward=abs_error+gamma=0.99+log_std_init=-1"]
-    assert combos["reward=abs_error+gamma=0.99+log_std_init=-1"] == {"reward": "abs_error", "gamma": 0.99,
-                                                                      "log_std_init": -1.0}
+    assert combos == {"reward=abs_error+gamma=0.99+log_std_init=-1": {"reward": "abs_error", "gamma": 0.99,
+                                                                      "log_std_init": -1.0}}
+    rows = [{**row, "cost_over_floor": "40.0"} if row["variant"] == "reward=abs_error" else row for row in rows]
+    assert list(d._combinations(rows)) == ["gamma=0.99+log_std_init=-1", "reward=abs_error+gamma=0.99+log_std_init=-1"]
 
 
 @pytest.mark.slow
