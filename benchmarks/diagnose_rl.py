@@ -276,30 +276,40 @@ def run(stage: str, args) -> None:
     print(f"stage {stage}: {len(tasks)} trainings in {time.perf_counter() - start:.0f} s", flush=True)
 
 
-def table(rows: list[dict]) -> str:
-    """The Markdown table of every variant: cost / floor per tuning seed at 600 and 3 000 episodes, training time."""
-    lines = ["| stage | variant | cost / floor at 600 episodes (seed 100 / 101) | median | at 3 000 (100 / 101) | "
-             "median | training s per seed (to its budget) |", "|---|---|---|---|---|---|---|"]
-    seen = []
+def _lowest(rows: list[dict], label: str, algo: str) -> dict[int, float]:
+    """seed -> the lowest cost / floor on the variant's curve (any checkpoint of its longest training)."""
+    out: dict[int, float] = {}
     for r in rows:
-        if r["kind"] == "training" and (r["algo"], r["variant"]) not in [(a, v) for a, v, _ in seen]:
-            seen.append((r["algo"], r["variant"], r["stage"]))
-    for algo, label, stage in seen:
-        cells = []
-        for episodes in (SHORT, LONG):
-            costs = cost_at(rows, label, episodes, algo)
-            if not costs:
-                cells += ["", ""]
-                continue
-            cells.append(" / ".join(f"{costs[s]:.1f}" if s in costs else "-" for s in sorted(costs)))
-            cells.append(f"{np.median(list(costs.values())):.1f}")
-        times = {}
-        for r in rows:
-            if r["kind"] == "training" and r["algo"] == algo and r["variant"] == label:
-                times[(int(r["seed"]), int(r["budget_episodes"]))] = float(r["train_seconds"])
+        if r["variant"] == label and r["algo"] == algo and r["kind"] == "curve":
+            seed = int(r["seed"])
+            out[seed] = min(out.get(seed, np.inf), float(r["cost_over_floor"]))
+    return out
+
+
+def _cells(costs: dict[int, float]) -> list[str]:
+    if not costs:
+        return ["", ""]
+    return [" / ".join(f"{costs[s]:.1f}" for s in sorted(costs)), f"{np.median(list(costs.values())):.1f}"]
+
+
+def table(rows: list[dict]) -> str:
+    """The Markdown table of every variant: cost / floor per tuning seed at 600 and 3 000 episodes, the
+    lowest point of its curve, its training time."""
+    lines = ["| stage | variant | cost / floor at 600 episodes (per seed) | median | at 3 000 | median | "
+             "lowest on the curve | training s per seed (budget) |", "|---|---|---|---|---|---|---|---|"]
+    seen: dict[tuple[str, str], str] = {}
+    for r in rows:
+        if r["kind"] == "training":
+            seen.setdefault((r["algo"], r["variant"]), r["stage"])
+    for (algo, label), stage in seen.items():
+        cells = _cells(cost_at(rows, label, SHORT, algo)) + _cells(cost_at(rows, label, LONG, algo))
+        lowest = _lowest(rows, label, algo)
+        times = {(int(r["seed"]), int(r["budget_episodes"])): float(r["train_seconds"]) for r in rows
+                 if r["kind"] == "training" and r["algo"] == algo and r["variant"] == label}
         spent = ", ".join(f"{t:.0f} ({b})" for (_, b), t in sorted(times.items()))
         name = label if algo == "ppo" else f"SAC {label}"
-        lines.append(f"| {stage} | {name} | {cells[0]} | {cells[1]} | {cells[2]} | {cells[3]} | {spent} |")
+        lines.append(f"| {stage} | {name} | {' | '.join(cells)} | {' / '.join(f'{lowest[s]:.1f}' for s in sorted(lowest))}"
+                     f" | {spent} |")
     return "\n".join(lines)
 
 

@@ -72,3 +72,16 @@ def test_rl_train_trains_a_variant_on_its_own_interface(tmp_path):
     assert saved["env_kwargs"]["control_interval_s"] == 5.0 and saved["env_kwargs"]["reward"] == "abs_error"
     agent = rl.load(r, 8, tmp_path)
     assert agent.act(np.zeros(11, dtype=np.float32)).shape == (1,)  # 5 entries and 30 s of 5 s commands
+
+
+def test_the_table_has_a_row_per_variant_with_both_budgets():
+    d = _script()
+    rows = []
+    for seed, costs in ((100, (150.0, 30.0, 20.0)), (101, (151.0, 50.0, 60.0))):
+        common = {"stage": "1", "variant": "recipe", "algo": "ppo", "seed": str(seed), "budget_episodes": "3000"}
+        rows += [{**common, "kind": "curve", "episodes": str(e), "cost_over_floor": str(c)}
+                 for e, c in zip((0, 600, 3000), costs, strict=True)]
+        rows.append({**common, "kind": "training", "episodes": "3000", "cost_over_floor": str(costs[-1]),
+                     "train_seconds": "120.0"})
+    line = d.table(rows).splitlines()[-1]
+    assert line == "| 1 | recipe | 30.0 / 50.0 | 40.0 | 20.0 / 60.0 | 40.0 | 20.0 / 50.0 | 120 (3000), 120 (3000) |"
