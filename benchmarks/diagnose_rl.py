@@ -21,6 +21,8 @@ at 600 episodes and, for the promising variants, 3 000, with the learning curve 
 ``sac``: the committed SAC heater recipe against ``gradient_steps=-1`` (one gradient step per
 collected transition, SB3's ratio), seed 100, capped at ``--sac-episodes`` (default 200: about
 17 minutes alone, against 2.6 for 600 episodes of the committed recipe).
+``sac-best``: SAC (its committed recipe, the same gradient steps per episode) on the interface
+(reward, decision interval) and discount of the best PPO variant, seed 100, 600 episodes.
 ``clone``: PPO started from a cloned policy (``--init-policy``: an SB3 ``ActorCriticPolicy``
 ``policy.pth``, with its ``vecnormalize.pkl`` beside it if it has one), skipped with a message
 when there is none.
@@ -100,9 +102,12 @@ def variant_recipe(changes: dict, seed: int, budget: int, algo: str = "ppo") -> 
     policy_kwargs = dict(base.get("policy_kwargs", {}))
     normalize = dict(base.get("normalize", {}))
     interval = float(changes.get("interval_s", 1.0))
-    if interval != 1.0:  # an update keeps spanning 200 s of each env, in five minibatches
+    if interval != 1.0:
         k = round(interval)
-        overrides.update(n_steps=base["n_steps"] // k, batch_size=base["batch_size"] // k)
+        if algo == "ppo":  # an update keeps spanning 200 s of each env, in five minibatches
+            overrides.update(n_steps=base["n_steps"] // k, batch_size=base["batch_size"] // k)
+        else:  # SAC: learning starts after the same 10 episodes, with the same gradient steps per episode
+            overrides.update(learning_starts=base["learning_starts"] // k, gradient_steps=base["gradient_steps"] * k)
     for key in ("gamma", "gradient_steps"):
         if key in changes:
             overrides[key] = changes[key]
@@ -240,6 +245,12 @@ def _tasks(stage: str, rows: list[dict], args) -> list[tuple]:
     if stage == "sac":
         return [("sac", "gradient_steps=-1", {"gradient_steps": -1}, 100, args.sac_episodes, "sac"),
                 ("sac", "recipe", {}, 100, SHORT, "sac")]
+    if stage == "sac-best":  # SAC on the best PPO variant's interface and discount
+        best = min(sorted({r["variant"] for r in rows if r["algo"] == "ppo" and r["stage"] in ("1", "2")}),
+                   key=lambda label: _median(rows, label))
+        changes = {k: v for k, v in _merge(best.split("+")).items() if k in ("reward", "interval_s", "gamma")}
+        label = "+".join(part for part in best.split("+") if part.split("=")[0] in ("reward", "interval", "gamma"))
+        return [("sac", label, changes, 100, SHORT, "sac")] if changes else []
     if stage == "clone":
         if not args.init_policy or not Path(args.init_policy).is_file():
             print(f"no cloned policy at {args.init_policy!r}: the clone stage is skipped (give --init-policy PATH to "
@@ -247,7 +258,7 @@ def _tasks(stage: str, rows: list[dict], args) -> list[tuple]:
             return []
         changes = {"init_policy": str(Path(args.init_policy).resolve())}
         return [("clone", "init=clone", changes, seed, LONG, "ppo") for seed in TUNING_SEEDS]
-    raise ValueError(f"stage must be one of 1, 2, 3, sac, clone; got {stage!r}")
+    raise ValueError(f"stage must be one of 1, 2, 3, sac, sac-best, clone; got {stage!r}")
 
 
 def _done(rows: list[dict]) -> set[tuple]:
@@ -315,7 +326,7 @@ def table(rows: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stage", choices=("1", "2", "3", "sac", "clone"), action="append",
+    parser.add_argument("--stage", choices=("1", "2", "3", "sac", "sac-best", "clone"), action="append",
                         help="stages to run, in order (repeatable); none: print the table")
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", default="/tmp/rl-diagnosis", help="where the trained variants are saved (not committed)")
