@@ -240,7 +240,7 @@ def _tasks(stage: str, rows: list[dict], args) -> list[tuple]:
     if stage == "3":
         candidates = sorted({r["variant"] for r in rows if r["algo"] == "ppo" and r["stage"] in ("1", "2")},
                             key=lambda label: _median(rows, label))
-        chosen = list(dict.fromkeys([*candidates[:1], "recipe", "reward=abs_error", *candidates[1:2]]))
+        chosen = args.long or list(dict.fromkeys([*candidates[:1], "recipe", "reward=abs_error", *candidates[1:2]]))
         return [("3", label, _merge(label.split("+")), seed, LONG, "ppo") for label in chosen for seed in TUNING_SEEDS]
     if stage == "sac":
         return [("sac", "gradient_steps=-1", {"gradient_steps": -1}, 100, args.sac_episodes, "sac"),
@@ -334,6 +334,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sac-episodes", type=int, default=200,
                         help="the budget of the SAC gradient_steps=-1 run (a multiple of 50)")
     parser.add_argument("--init-policy", default=None, help="policy.pth of a cloned heater policy (the clone stage)")
+    parser.add_argument("--long", nargs="+", metavar="VARIANT",
+                        help="stage 3: these variants (labels of stages 1-2, in this order) instead of the automatic choice")
     parser.add_argument("--table", action="store_true", help="print the table of results/rl/diagnosis.csv")
     args = parser.parse_args(argv)
     if args.jobs < 1:
