@@ -232,10 +232,12 @@ class MPCExpert:
     pipeline and previous move follow the plant that another controller drives.
     """
 
-    def __init__(self, lanes: int) -> None:
-        from baselines.model_based import reference_policy
+    def __init__(self, lanes: int, interval_s: float = 1.0) -> None:
+        from baselines.model_based import NOMINAL_PLANT, HeaterPolicy, LinearMPC, MPCSettings
 
-        self.policies = [reference_policy("mpc")[0] for _ in range(lanes)]
+        # the MPC moves once per decision of the agent's env (its 1 s default, or the heater agents' 5 s)
+        settings = MPCSettings(interval_s=interval_s)
+        self.policies = [HeaterPolicy(LinearMPC(NOMINAL_PLANT, settings)) for _ in range(lanes)]
         self.labels, self.clipped = 0, np.zeros(1, dtype=np.int64)
 
     def reset(self) -> None:
@@ -257,7 +259,7 @@ class MPCExpert:
 def make_expert(r: CloneRecipe) -> FuzzyExpert | MPCExpert:
     """The expert of ``r`` for ``r.lanes`` lanes."""
     if r.expert == "mpc":
-        return MPCExpert(r.lanes)
+        return MPCExpert(r.lanes, r.env_config.control_interval_s)
     return FuzzyExpert(r.expert_gains, r.env_config.gains)
 
 

@@ -33,8 +33,12 @@ from thermal_env.env import ThermalFOPDTEnv
 
 __all__ = ["AGENT_ENVS", "register_agent_envs", "residual_gains", "wide_gains"]
 
-#: seconds per decision of every agent: 10 samples, 1 000 decisions per episode (docs/baselines.md).
+#: seconds per decision of the gains agents: 10 samples, 1 000 decisions per episode (docs/baselines.md).
 CONTROL_INTERVAL_S = 1.0
+#: seconds per decision of the heater agents, and their training reward: the protocol that the diagnosis
+#: (docs/baselines.md, benchmarks/diagnose_rl.py, tuning seeds) found best; the score stays the benchmark's cost.
+HEATER_INTERVAL_S = 5.0
+HEATER_REWARD = "abs_error"
 #: the Markov observation's window, fixed so that an agent keeps its input size on plants with other dead times.
 MARKOV_WINDOW_S = 30.0
 RESIDUAL_AUTHORITY = 0.5
@@ -54,14 +58,15 @@ def wide_gains() -> np.ndarray:
     return np.array([centre[0], centre[1], centre[2], 0.0, 0.0, half[0], half[1], half[2]])
 
 
-def _agent(action_type: str, gains: np.ndarray | None = None) -> EnvConfig:
-    return EnvConfig(action_type=action_type, gains=gains, control_interval_s=CONTROL_INTERVAL_S, observation="markov",
-                     markov_window_s=MARKOV_WINDOW_S)
+def _agent(action_type: str, gains: np.ndarray | None = None, interval_s: float = CONTROL_INTERVAL_S,
+           reward: str = "cost") -> EnvConfig:
+    return EnvConfig(action_type=action_type, gains=gains, control_interval_s=interval_s, observation="markov",
+                     markov_window_s=MARKOV_WINDOW_S, reward=reward)
 
 
 #: id -> the agent interface of each agent.
 AGENT_ENVS: dict[str, EnvConfig] = {
-    "ThermalFOPDTHeater-v0": _agent("heater"),
+    "ThermalFOPDTHeater-v0": _agent("heater", interval_s=HEATER_INTERVAL_S, reward=HEATER_REWARD),
     "ThermalFOPDTGainsResidual-v0": _agent("gains", residual_gains()),
     "ThermalFOPDTGainsWide-v0": _agent("gains", wide_gains()),
 }

@@ -10,7 +10,27 @@
 # initial log-std of the actions and (wide gains agent) minibatches of 256, chosen by benchmarks/tune_rl.py
 # on tuning seeds 100 and 101 (never the committed seeds 0-4): the best median nominal cost at 600
 # episodes, a variant within 5 % of the best going to the cheaper one. n_timesteps: 3 000 episodes.
-ThermalFOPDTHeater-v0: &ppo
+# The heater agent (docs/baselines.md, "Why the heater agents fail: a diagnosis", benchmarks/diagnose_rl.py on
+# tuning seeds 100 and 101): its env (baselines.zoo) decides every 5 s and is rewarded with the normalised
+# absolute error; gamma 0.99 (a horizon of 100 decisions, 500 s, against the 30 s dead time); rollouts of
+# 40 steps and minibatches of 400, so that an update still spans 200 s of every env in five minibatches;
+# n_timesteps: 10 000 episodes of 200 decisions (snapshots at 600 and 3 000 too).
+# The gains agents keep the recipe of the search (the anchor below).
+ThermalFOPDTHeater-v0:
+  n_envs: 50
+  n_timesteps: !!float 2e6
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  n_steps: 40
+  batch_size: 400
+  n_epochs: 10
+  learning_rate: !!float 1e-3
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
+ThermalFOPDTGainsResidual-v0: &ppo
   n_envs: 50
   n_timesteps: !!float 3e6
   policy: MlpPolicy
@@ -18,16 +38,12 @@ ThermalFOPDTHeater-v0: &ppo
   n_steps: 200
   batch_size: 2000
   n_epochs: 10
-  learning_rate: !!float 1e-3
+  learning_rate: !!float 3e-4
   gamma: 0.995
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
-ThermalFOPDTGainsResidual-v0:
-  <<: *ppo
-  learning_rate: !!float 3e-4
 ThermalFOPDTGainsWide-v0:
   <<: *ppo
-  learning_rate: !!float 3e-4
   batch_size: 256

@@ -9,7 +9,25 @@
 # 256-256), gamma 0.995 as PPO, and the learning rate chosen per agent by the search on tuning seed 100
 # (benchmarks/tune_rl.py stage 1: 1e-3 for the heater and wide gains agents, 3e-4 for the residual one).
 # n_timesteps: 600 episodes, the optimisers' budget (3 000 would take 13-16 min per seed: docs/baselines.md).
-ThermalFOPDTHeater-v0: &sac
+# The heater agent: the heater env of the PPO heater agent (5 s decisions, the normalised absolute error as
+# its reward; baselines.zoo) and its gamma 0.99; learning starts after the same 10 episodes (2 000 steps) and
+# takes the same gradient steps per episode (10 per 50 env steps); n_timesteps: 600 episodes of 200 decisions.
+# The gains agents keep the recipe of the search (the anchor below).
+ThermalFOPDTHeater-v0:
+  n_envs: 50
+  n_timesteps: !!float 1.2e5
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true}
+  learning_rate: !!float 1e-3
+  buffer_size: 600000
+  learning_starts: 2000
+  batch_size: 512
+  train_freq: 1
+  gradient_steps: 10
+  gamma: 0.99
+  tau: 0.005
+  policy_kwargs: {net_arch: [64, 64]}
+ThermalFOPDTGainsWide-v0: &sac
   n_envs: 50
   n_timesteps: !!float 6e5
   policy: MlpPolicy
@@ -26,5 +44,3 @@ ThermalFOPDTHeater-v0: &sac
 ThermalFOPDTGainsResidual-v0:
   <<: *sac
   learning_rate: !!float 3e-4
-ThermalFOPDTGainsWide-v0:
-  <<: *sac

@@ -64,17 +64,22 @@ def test_the_fuzzy_expert_rejects_base_gains_without_authority():
 
 
 def test_the_mpc_expert_driving_the_heater_env_through_the_labelling_reproduces_the_reference_mpc():
-    from baselines.model_based import reference_policy
+    from baselines.model_based import NOMINAL_PLANT, HeaterPolicy, LinearMPC, MPCSettings, reference_policy
 
     r = clone.recipe("clone_mpc_heater", lanes=2, noise_levels=(0.0,))
     import gymnasium as gym
 
     venv = gym.make_vec("ThermalFOPDT-v0", num_envs=2, vectorization_mode="vector_entry_point", config=r.env_config)
     data = clone._rollout(r, venv, clone.make_expert(r), None, 1.0, np.random.default_rng(0))
-    policy, interval = reference_policy("mpc")
-    reference = evaluate_policy(policy, "nominal", action_type="heater", control_interval_s=interval)["cost"]
+    interval = r.env_config.control_interval_s  # the heater agents' decisions: the MPC moves as often
+    policy = HeaterPolicy(LinearMPC(NOMINAL_PLANT, MPCSettings(interval_s=interval)))
+    reference = evaluate_policy(policy, "nominal", config=r.env_config)["cost"]
     assert data["costs"].tolist() == [reference, reference]
-    assert data["obs"].shape == (2000, 35) and data["labels"].shape == (2000, 1)
+    if interval == reference_policy("mpc")[1]:  # the reference MPC itself
+        assert reference == evaluate_policy(reference_policy("mpc")[0], "nominal", action_type="heater",
+                                            control_interval_s=interval)["cost"]
+    steps, size = r.env_config.steps_per_episode, venv.single_observation_space.shape[0]
+    assert data["obs"].shape == (2 * steps, size) and data["labels"].shape == (2 * steps, 1)
 
 
 def test_bad_recipes_name_the_parameter():
