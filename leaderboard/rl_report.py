@@ -139,18 +139,39 @@ def _mpc_note(rl: pd.DataFrame, mpc: float) -> str:
     return text + f" (an exact two-sided sign test on {n_agent} runs reaches p = {p_text(sign_p)} when all lie on one side)."
 
 
+def _interfaces() -> str:
+    """How often each agent interface decides and what it is rewarded with, from ``baselines.zoo``."""
+    from baselines.zoo import AGENT_ENVS
+
+    rewards = {"cost": "the benchmark's cost increment", "abs_error": "the normalised absolute error"}
+    parts = [f"{env_id.removeprefix('ThermalFOPDT').removesuffix('-v0')} decides every {c.control_interval_s:g} s, "
+             f"rewarded with {rewards.get(c.reward, c.reward)}" for env_id, c in AGENT_ENVS.items()]
+    return "; ".join(parts)
+
+
+def _budgets(rl: pd.DataFrame) -> dict[str, list[int]]:
+    """Each agent's saved budgets (episodes), from its rows' labels ``agent@B``."""
+    found: dict[str, set[int]] = {}
+    for label in rl[rl["kind"] == RLKind.name]["controller"].unique():
+        agent, budget = _agent_and_budget(label)
+        found.setdefault(plots.display_name(agent), set()).add(budget)
+    return {agent: sorted(b) for agent, b in sorted(found.items())}
+
+
 def _protocol_text(ref: pd.DataFrame, rl: pd.DataFrame) -> str:
     n_ref = ref[ref["mode"] == "nominal"]["seed"].nunique()
     n_agent = int(rl[rl["mode"] == "nominal"].groupby("controller")["seed"].nunique().max())
     # the exact two-sided Mann-Whitney p when every agent run is worse than every LMPSO run
     smallest = 2.0 / math.comb(n_agent + n_ref, n_agent)
+    budgets = ", ".join(f"{a} {'/'.join(f'{b:,}' for b in bs)}" for a, bs in _budgets(rl).items())
     return ("Six agents (`baselines/rl.py`, `docs/baselines.md`): PPO and SAC (stable-baselines3) driving the heater, "
             "or the gains of a PID as a residual on the Cohen-Coon PID (+-50 %) or across the optimisers' whole search "
-            "box, all with the Markov observation (the commands in the 30 s dead-time pipeline) and a decision per "
-            "second; hyperparameters in `hyperparams/ppo.yml` and `hyperparams/sac.yml` (RL Zoo's format), chosen by a "
-            "search on tuning seeds 100 and 101; trained on the nominal plant with seeds 0-4 on the native vector "
-            "env (50 episodes at once), and saved at 600 training episodes (the optimisers' budget of evaluations) "
-            "and, for PPO, at 3 000. Each agent is evaluated deterministically. Cells are median [IQR] over the "
+            f"box, all with the Markov observation (the commands in the 30 s dead-time pipeline); {_interfaces()} (the "
+            "training reward; the score is the benchmark's cost for every row; the heater agents' protocol is the one "
+            "the diagnosis found best, `docs/baselines.md`); hyperparameters in `hyperparams/ppo.yml` and "
+            "`hyperparams/sac.yml` (RL Zoo's format), chosen on tuning seeds 100 and 101; trained on the nominal plant "
+            "with seeds 0-4 on the native vector env (50 episodes at once), and saved at these training episodes: "
+            f"{budgets}. Each agent is evaluated deterministically. Cells are median [IQR] over the "
             "training seeds. An agent's training seed k shares no randomness with LMPSO's seed k, so the comparison "
             f"with LMPSO is unpaired: the agent's {n_agent} runs against all {n_ref} of LMPSO's (with {n_agent} "
             f"against {n_ref}, the smallest two-sided Mann-Whitney p, every agent run worse than every LMPSO run, is "
