@@ -319,6 +319,10 @@ def table(rows: list[dict]) -> str:
                  if r["kind"] == "training" and r["algo"] == algo and r["variant"] == label}
         spent = ", ".join(f"{t:.0f} ({b})" for (_, b), t in sorted(times.items()))
         name = label if algo == "ppo" else f"SAC {label}"
+        for r in rows:  # a capped training: its cost at its own budget
+            if (r["kind"] == "training" and r["algo"] == algo and r["variant"] == label
+                    and int(r["budget_episodes"]) not in (SHORT, LONG)):
+                name += f" (seed {r['seed']}, {float(r['cost_over_floor']):.1f} at {r['budget_episodes']} episodes)"
         lines.append(f"| {stage} | {name} | {' | '.join(cells)} | {' / '.join(f'{lowest[s]:.1f}' for s in sorted(lowest))}"
                      f" | {spent} |")
     return "\n".join(lines)
