@@ -128,7 +128,41 @@ def _floor() -> float:
     return physical_floor("nominal")["itae"]
 
 
-def _train_with_init(r: VariantRecipe, root: Path, init_policy: str) -> dict:
+#: PPO started from the cloned policy: the recipe as it is, then gentler fine-tuning (a 10x smaller
+#: learning rate and exploration std, e^-4 = 0.018 of the action range), the value function trained
+#: alone first (20 updates with the actor frozen: the clone has no critic), and the shaped reward.
+CLONE_VARIANTS = {
+    "init=clone": {},
+    "init=clone+lr=1e-4+log_std=-4": {"clone_lr": 1e-4, "clone_log_std": -4.0},
+    "init=clone+lr=1e-4+log_std=-4+critic_warmup=20": {"clone_lr": 1e-4, "clone_log_std": -4.0, "critic_warmup": 20},
+    "init=clone+reward=abs_error+lr=1e-4+log_std=-4": {"reward": "abs_error", "clone_lr": 1e-4, "clone_log_std": -4.0},
+}
+_CLONE_KEYS = ("init_policy", "clone_lr", "clone_log_std", "critic_warmup")
+
+
+def _fine_tuning(model, changes: dict, n_envs: int) -> int:
+    """Apply the clone variants' options to ``model``; the value-only warm-up's updates (0: none)."""
+    import torch
+
+    if "clone_log_std" in changes:
+        with torch.no_grad():
+            model.policy.log_std.fill_(float(changes["clone_log_std"]))
+    if "clone_lr" in changes:
+        lr = float(changes["clone_lr"])
+        model.learning_rate, model.lr_schedule = lr, (lambda _: lr)
+    warmup = int(changes.get("critic_warmup", 0))
+    if warmup:
+        policy = model.policy
+        actor = [policy.log_std, *policy.action_net.parameters(), *policy.mlp_extractor.policy_net.parameters()]
+        for p in actor:  # Adam skips parameters without gradients: only the critic moves
+            p.requires_grad_(False)
+        model.learn(total_timesteps=warmup * n_envs * model.n_steps)
+        for p in actor:
+            p.requires_grad_(True)
+    return warmup
+
+
+def _train_with_init(r: VariantRecipe, root: Path, init_policy: str, changes: dict | None = None) -> dict:
     """``rl.train``'s training, started from the parameters of ``init_policy`` (the clone hook)."""
     import pickle
     import shutil
@@ -148,17 +182,19 @@ def _train_with_init(r: VariantRecipe, root: Path, init_policy: str) -> dict:
     if stats.is_file() and hasattr(venv, "obs_rms"):
         with open(stats, "rb") as fh:
             venv.obs_rms = pickle.load(fh).obs_rms  # noqa: S301 (the clone's own file)
+    warmup = _fine_tuning(model, changes or {}, r.n_envs)
     callback = rl._Snapshots(r, directory, False)
     start = time.perf_counter()
-    model.learn(total_timesteps=r.budget_episodes * r.env_config.steps_per_episode + r.n_envs, callback=callback.sb3())
+    model.learn(total_timesteps=r.budget_episodes * r.env_config.steps_per_episode + r.n_envs, callback=callback.sb3(),
+                reset_num_timesteps=not warmup)
     return {"train_seconds": time.perf_counter() - start, "curve": callback.curve}
 
 
 def _one(stage: str, label: str, changes: dict, seed: int, budget: int, algo: str, root: str) -> list[dict]:
     """Train one variant (in a fresh process) and return its CSV rows."""
-    r = variant_recipe({k: v for k, v in changes.items() if k != "init_policy"}, seed, budget, algo)
+    r = variant_recipe({k: v for k, v in changes.items() if k not in _CLONE_KEYS}, seed, budget, algo)
     out = Path(root) / f"{algo}-{label}"
-    info = _train_with_init(r, out, changes["init_policy"]) if "init_policy" in changes else rl.train(r, out)
+    info = _train_with_init(r, out, changes["init_policy"], changes) if "init_policy" in changes else rl.train(r, out)
     floor = _floor()
     steps = budget * r.env_config.steps_per_episode  # the episodes' decisions, whatever the interval
     common = {"stage": stage, "variant": label, "algo": algo, "seed": seed, "budget_episodes": budget}
@@ -256,8 +292,9 @@ def _tasks(stage: str, rows: list[dict], args) -> list[tuple]:
             print(f"no cloned policy at {args.init_policy!r}: the clone stage is skipped (give --init-policy PATH to "
                   f"an ActorCriticPolicy policy.pth of the heater agent's network)")
             return []
-        changes = {"init_policy": str(Path(args.init_policy).resolve())}
-        return [("clone", "init=clone", changes, seed, LONG, "ppo") for seed in TUNING_SEEDS]
+        path = str(Path(args.init_policy).resolve())
+        return [("clone", label, {"init_policy": path, **extra}, seed, SHORT, "ppo")
+                for label, extra in CLONE_VARIANTS.items() for seed in TUNING_SEEDS]
     raise ValueError(f"stage must be one of 1, 2, 3, sac, sac-best, clone; got {stage!r}")
 
 

@@ -409,6 +409,9 @@ EXEMPT: list[Exempt] = [
     # docs/baselines.md
     Exempt(BASE, r"^Computed from the nominal plant.*?none of the five needs it\.", "the plant and the PID forms"),
     Exempt(BASE, r"\| `[a-z_]+` \| (?:Ziegler|Cohen|Skogestad|Astrom|ITAE)[^|]*\|", "the rules' sources and formulas"),
+    Exempt(BASE, section("Why the heater agents fail: a diagnosis"),
+           "the diagnosis runs (results/rl/diagnosis.csv): its table is checked whole against the script's "
+           "--table by test_the_diagnosis_table_is_the_scripts; the prose quotes that table and the curves"),
     Exempt(BASE, r"\| `empirical_fuzzy` \|[^\n]*", "DEFAULT_GAINS (a definition, docs/benchmark.md)"),
     Exempt(BASE, r"^Two controllers that know.*?a test\)\.", "the references' definitions and their tests' tolerances"),
     Exempt(BASE, r"mean cost over the robust track's 16 training|its output of 2026-12-15 below",
@@ -502,3 +505,15 @@ def test_a_number_moved_to_another_sentence_fails() -> None:
     text = (ROOT / BENCH).read_text(encoding="utf-8")
     moved = text.replace("its nominal cost is 462 241", "its nominal cost is 265 033")
     assert any("DEFAULT_GAINS" in f for f in failures(CHECKS, ROOT, {BENCH: moved}))
+
+
+def test_the_diagnosis_table_is_the_scripts() -> None:
+    """docs/baselines.md's diagnosis table is what ``diagnose_rl.py --table`` prints from the committed CSV."""
+    import subprocess
+    import sys
+
+    printed = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "diagnose_rl.py"), "--table",
+                              "--csv", str(ROOT / "results" / "rl" / "diagnosis.csv")],
+                             capture_output=True, text=True, check=True, cwd=ROOT).stdout.strip()
+    assert printed.startswith("| stage | variant")
+    assert printed in (ROOT / BASE).read_text(encoding="utf-8")
