@@ -17,7 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from thermal_env import Scenario, evaluate_batch, scenario_family
+from thermal_env import Scenario, scenario_family
+from thermal_env.scenario_lanes import scenario_costs
 
 __all__ = ["TRAIN_SEED", "TEST_SEED", "TRAIN_SIZE", "TEST_SIZE", "CVAR_FRACTION", "training_set", "test_set",
            "cvar", "scores", "gain_set_scores"]
@@ -62,6 +63,7 @@ def batch_scores(costs: Callable[[tuple[Scenario, ...]], list[float]]) -> dict:
 
 
 def gain_set_scores(gains: np.ndarray) -> dict:
-    """:func:`scores` of a fuzzy PID gain set (one episode per scenario, on one core)."""
+    """:func:`scores` of a fuzzy PID gain set, on one core: its episodes on the scenarios side by
+    side (``thermal_env.scenario_lanes``, the bits of one ``evaluate_batch`` call per scenario)."""
     X = np.asarray(gains, dtype=float)[None, :]
-    return scores(lambda scenario: float(evaluate_batch(X, scenario, workers=1)["cost"][0]))
+    return batch_scores(lambda scenarios: scenario_costs(X, scenarios, workers=1)[0].tolist())
