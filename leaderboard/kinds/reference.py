@@ -2,13 +2,41 @@
 
 from __future__ import annotations
 
-from thermal_env.rollout import evaluate_policy, simulate_policy
+import numpy as np
+
+from thermal_env.rollout import evaluate_policy, evaluate_policy_many, simulate_policy
 from thermal_env.spec import MODES
 
 from .base import RESPONSE_MODES, RunContext, RunKind, process_scenario, robust_episodes
 from .policy import policy_episodes
 
 __all__ = ["ReferenceKind"]
+
+
+class _EachItsOwn:
+    """Policies of one episode each as one batched policy: row i of the observations goes to policy i."""
+
+    def __init__(self, policies: list) -> None:
+        self.policies = policies
+
+    def reset(self) -> None:
+        for policy in self.policies:
+            policy.reset()
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        return np.stack([policy(row) for policy, row in zip(self.policies, observations, strict=True)])
+
+
+def _lockstep_costs(name: str, scenarios) -> list[float]:
+    """The cost of the reference ``name`` on each scenario, every episode with a fresh controller
+    of its own, all of them in lockstep (``evaluate_policy_many``: one kernel call per step instead
+    of an env step per episode; the bits of one ``evaluate_policy`` per scenario)."""
+    from baselines import model_based
+
+    policies, intervals = zip(*(model_based.reference_policy(name) for _ in scenarios), strict=True)
+    metrics = evaluate_policy_many(_EachItsOwn(list(policies)), scenarios, action_type="heater",
+                                   control_interval_s=intervals[0])
+    return [m["cost"] for m in metrics]
 
 #: Seconds of one Python-level episode of a reference policy (measured: about 0.17 s for the
 #: Smith predictor at 0.1 s and for the MPC at 1 s), for the progress display.
@@ -39,9 +67,9 @@ class ReferenceKind(RunKind):
 
         record = {**policy_episodes(lambda mode: episode(mode, simulate=True), episode)}
         if spec.robust_scores:
-            from leaderboard.robust import scores
+            from leaderboard.robust import batch_scores
 
-            record["robust"] = scores(lambda scenario: episode(scenario)["cost"])
+            record["robust"] = batch_scores(lambda scenarios: _lockstep_costs(spec.name, scenarios))
         return record
 
     def entry_modules(self, spec) -> tuple[str, ...]:
