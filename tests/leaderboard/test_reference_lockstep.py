@@ -8,7 +8,6 @@ from thermal_env.rollout import evaluate_policy
 
 @pytest.mark.parametrize("name", ["smith_predictor", "mpc"])
 def test_lockstep_costs_are_those_of_one_episode_per_scenario(name):
-    pytest.importorskip("osqp", reason="the MPC needs osqp")
     from baselines import model_based
     from leaderboard.kinds.reference import _lockstep_costs
 
