@@ -41,6 +41,10 @@ def _lockstep_costs(name: str, scenarios) -> list[float]:
 #: Seconds of one Python-level episode of a reference policy (measured: about 0.17 s for the
 #: Smith predictor at 0.1 s and for the MPC at 1 s), for the progress display.
 _EPISODE_S = 0.17
+#: The references whose robust-track episodes run in lockstep. Not the MPC: its QP solves, not the
+#: env, take its time, and 216 solvers side by side measured 12 % slower than one at a time
+#: (``benchmarks/bench_robust_scoring.py``); the Smith predictor's took a quarter of the time.
+_LOCKSTEP = ("smith_predictor",)
 
 
 class ReferenceKind(RunKind):
@@ -69,7 +73,10 @@ class ReferenceKind(RunKind):
         if spec.robust_scores:
             from leaderboard.robust import batch_scores
 
-            record["robust"] = batch_scores(lambda scenarios: _lockstep_costs(spec.name, scenarios))
+            if spec.name in _LOCKSTEP:
+                record["robust"] = batch_scores(lambda scenarios: _lockstep_costs(spec.name, scenarios))
+            else:
+                record["robust"] = batch_scores(lambda scenarios: [episode(s)["cost"] for s in scenarios])
         return record
 
     def entry_modules(self, spec) -> tuple[str, ...]:
