@@ -8,6 +8,7 @@ training's wall and CPU time, the expert's cost in the agent's env and how often
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -60,17 +61,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _expert_in_env(name: str, floors: dict[str, float]) -> dict[str, tuple[float, float]]:
-    """The clone's expert driving the agent's env itself (1 s decisions; the fuzzy expert clipped to
-    the agent's box): its cost and ITAE / floor in every mode."""
+    """The clone's expert driving the agent's env itself (at the env's decisions: the MPC moving once
+    per decision, the fuzzy expert clipped to the agent's box): its cost and ITAE / floor in every mode."""
     from baselines import clone
-    from baselines.model_based import reference_policy
     from thermal_env import evaluate_policy
 
     r = clone.recipe(name)
-    fuzzy = clone.make_expert(r) if r.expert == "fuzzy" else None
+    expert = clone.make_expert(r) if r.expert == "fuzzy" else None
     out = {}
     for mode in floors:
-        policy = reference_policy("mpc")[0] if fuzzy is None else (lambda obs: fuzzy.label(np.asarray(obs)[None])[0])
+        if expert is None:  # the clone's own MPC expert (one lane): fresh for each episode
+            mpc = clone.make_expert(dataclasses.replace(r, lanes=1))
+            policy = mpc.policies[0]
+        else:
+            policy = lambda obs: expert.label(np.asarray(obs)[None])[0]  # noqa: E731
         metrics = evaluate_policy(policy, mode, config=r.env_config)
         out[mode] = (metrics["cost"], metrics["itae"] / floors[mode])
     return out

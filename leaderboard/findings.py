@@ -178,6 +178,10 @@ def _rl(nominal: pd.DataFrame) -> list[str] | None:
     worse = int((rl["p_vs_ref_holm"] < 0.05).sum())
     heater_text = (f"; the best heater agent ({display_name(heater.iloc[0]['controller'])}) is at "
                    f"{heater.iloc[0]['itae_floor_ratio']:.2f}x the ITAE floor" if len(heater) else "")
+    clones = nominal[(nominal["kind"] == "clone") & nominal["controller"].str.contains("heater")]
+    if len(heater) and len(clones):  # the bound: the agents' own network and observation, imitating the MPC
+        heater_text += (f", where PPO's policy network on the same observation, imitating the MPC by DAgger, reaches "
+                        f"{clones.iloc[0]['itae_floor_ratio']:.2f}x: the gap is the training's, not the policy class's")
     answer = "No" if best["p_vs_ref_holm"] < 0.05 and best["diff_vs_ref_median"] > 0 else "Not detectably worse"
     return ["Does reinforcement learning come close?",
             f"{answer}: the best agent, {display_name(best['controller'])}, has a median nominal cost of "
