@@ -101,13 +101,19 @@ def variant_recipe(changes: dict, seed: int, budget: int, algo: str = "ppo") -> 
     overrides: dict = {}
     policy_kwargs = dict(base.get("policy_kwargs", {}))
     normalize = dict(base.get("normalize", {}))
-    interval = float(changes.get("interval_s", 1.0))
-    if interval != 1.0:
-        k = round(interval)
+    base_config = rl.recipe(name, seed, budget).env_config
+    base_interval = float(base_config.control_interval_s)
+    interval = float(changes.get("interval_s", base_interval))
+    if interval != base_interval:
+        k = interval / base_interval  # the runs of results/rl/diagnosis.csv: from the 1 s recipe of 2026-12-16
+        if abs(k - round(k)) > 1e-9 and abs(1 / k - round(1 / k)) > 1e-9:
+            raise ValueError(f"interval_s must be a whole multiple or fraction of the recipe's {base_interval:g} s, "
+                             f"got {interval:g}")
         if algo == "ppo":  # an update keeps spanning 200 s of each env, in five minibatches
-            overrides.update(n_steps=base["n_steps"] // k, batch_size=base["batch_size"] // k)
+            overrides.update(n_steps=round(base["n_steps"] / k), batch_size=round(base["batch_size"] / k))
         else:  # SAC: learning starts after the same 10 episodes, with the same gradient steps per episode
-            overrides.update(learning_starts=base["learning_starts"] // k, gradient_steps=base["gradient_steps"] * k)
+            overrides.update(learning_starts=round(base["learning_starts"] / k),
+                             gradient_steps=round(base["gradient_steps"] * k))
     for key in ("gamma", "gradient_steps"):
         if key in changes:
             overrides[key] = changes[key]
@@ -118,7 +124,7 @@ def variant_recipe(changes: dict, seed: int, budget: int, algo: str = "ppo") -> 
             normalize[key] = changes[key]
     overrides.update(policy_kwargs=policy_kwargs, normalize=normalize)
     r = rl.recipe(name, seed, budget, overrides=overrides)
-    config = dataclasses.replace(r.env_config, control_interval_s=interval, reward=changes.get("reward", "cost"))
+    config = dataclasses.replace(r.env_config, control_interval_s=interval, reward=changes.get("reward", base_config.reward))
     return VariantRecipe(**{f.name: getattr(r, f.name) for f in dataclasses.fields(rl.AgentRecipe)}, interface=config)
 
 

@@ -33,11 +33,11 @@ def test_the_recipe_variant_is_the_committed_recipe_on_a_tuning_seed():
 
 def test_a_variant_changes_only_what_it_names():
     d = _script()
-    base = rl.recipe("ppo_heater", 101, 600)
-    r = d.variant_recipe({"interval_s": 5.0, "reward": "abs_error", "norm_obs": False, "log_std_init": -3.0}, 101, 600)
-    assert r.env_config == dataclasses.replace(base.env_config, control_interval_s=5.0, reward="abs_error")
-    assert r.env_kwargs()["reward"] == "abs_error" and r.env_config.pipeline_length(30.0) == 6
-    assert (r.hyperparams["n_steps"], r.hyperparams["batch_size"]) == (40, 400)  # 200 s per env, five minibatches
+    base = rl.recipe("ppo_heater", 101, 600)  # the committed heater recipe: 5 s decisions, the shaped reward
+    r = d.variant_recipe({"interval_s": 1.0, "reward": "cost", "norm_obs": False, "log_std_init": -3.0}, 101, 600)
+    assert r.env_config == dataclasses.replace(base.env_config, control_interval_s=1.0, reward="cost")
+    assert "reward" not in r.env_kwargs() and r.env_config.pipeline_length(30.0) == 30
+    assert (r.hyperparams["n_steps"], r.hyperparams["batch_size"]) == (200, 2000)  # 200 s per env, five minibatches
     assert r.hyperparams["policy_kwargs"] == {**base.hyperparams["policy_kwargs"], "log_std_init": -3.0}
     assert r.normalize == {"norm_obs": False, "norm_reward": True}
     rest = {k: v for k, v in r.hyperparams.items() if k not in ("n_steps", "batch_size", "policy_kwargs")}

@@ -19,10 +19,10 @@ def test_recipes_come_from_the_yaml_files():
         r = rl.recipe(name)
         entry = rl.read_hyperparams(algo, env_id)
         assert r.algo == algo and r.n_envs == entry["n_envs"] == 50
-        assert r.budget_episodes == round(entry["n_timesteps"] / 1000)
+        assert r.budget_episodes == round(entry["n_timesteps"] / r.env_config.steps_per_episode)
         assert r.hyperparams["gamma"] == entry["gamma"] and "n_envs" not in r.hyperparams
         assert r.env_kwargs()["observation"] == "markov"
-    assert rl.snapshot_budgets(rl.recipe("ppo_heater")) == [600, 3000]
+    assert rl.snapshot_budgets(rl.recipe("ppo_heater")) == [600, 3000, 10000]
     assert rl.snapshot_budgets(rl.recipe("sac_heater")) == [600]
 
 
@@ -169,9 +169,10 @@ def test_the_leaderboard_plans_five_seeds_of_every_agent_at_each_saved_budget():
     from leaderboard import plan
 
     specs = plan.rl_specs([0, 1, 2, 3, 4], robust_scores=True)
-    assert len(specs) == 3 * 5 * 2 + 3 * 5  # PPO at 600 and 3 000 episodes, SAC at 600
-    assert {s.label for s in specs if s.name == "ppo_heater"} == {"ppo_heater@600", "ppo_heater@3000"}
+    # PPO at 600 and 3 000 episodes (the heater agent at 10 000 too), SAC at 600
+    assert len(specs) == 3 * 5 * 2 + 5 + 3 * 5
+    assert {s.label for s in specs if s.name == "ppo_heater"} == {"ppo_heater@600", "ppo_heater@3000", "ppo_heater@10000"}
     scored = {(s.name, s.budget) for s in specs if s.robust_scores}
-    assert scored == {(a, 3000) for a in rl.AGENTS if a.startswith("ppo")} | {(a, 600) for a in rl.AGENTS
-                                                                                if a.startswith("sac")}
+    largest = {a: max(rl.snapshot_budgets(rl.recipe(a))) for a in rl.AGENTS}
+    assert scored == set(largest.items()) and largest["ppo_heater"] == 10000 and largest["ppo_gains_wide"] == 3000
     assert all(s.kind == "rl" and s.track == "main" for s in specs)

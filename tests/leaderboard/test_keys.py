@@ -107,16 +107,20 @@ def test_editing_the_margins_retrains_no_agent_and_recomputes_the_analysed_runs(
     assert [a == b for a, b in zip(runs, _keys(GAIN_SET_SPECS), strict=True)] == [False, True, False, False]
 
 
-def test_a_refactoring_of_the_env_retrains_nothing_and_a_changed_reward_retrains_every_agent(edit, monkeypatch):
+def test_a_refactoring_of_the_env_retrains_nothing_and_a_changed_reward_retrains_the_agents_it_rewards(edit, monkeypatch):
+    from baselines import rl
+
     agents = _agent_keys()
     edit("thermal_env.env", "\nclass ", "\nUNUSED = 1\n\n\nclass ")
     edit("thermal_env.loop", '"""', '"""Reworded. ')
     assert _agent_keys() == agents  # the source changed, the behaviour did not
     for module in (thermal_env.env, thermal_env.vector):
-        monkeypatch.setattr(module, "REWARD_SCALE", 2e4)
+        monkeypatch.setattr(module, "REWARD_SCALE", 2e4)  # the scale of the cost reward only
     _clear_caches()
     changed = _agent_keys()
-    assert all(a != b for a, b in zip(agents, changed, strict=True))
+    by_cost = [rl.recipe(name).env_config.reward == "cost" for name in rl.AGENTS]
+    assert any(by_cost) and not all(by_cost)  # the gains agents' reward is the cost, the heater agents' is not
+    assert all((a != b) == cost for a, b, cost in zip(agents, changed, by_cost, strict=True))
 
 
 def test_the_training_code_and_libraries_are_in_the_agent_key(edit, monkeypatch):

@@ -182,7 +182,8 @@ def test_the_rl_recipes_env_kwargs_are_the_committed_agents():
         assert isinstance(r.env_config, EnvConfig) and r.env_config is zoo.AGENT_ENVS[r.env_id]
         assert r.env_kwargs() == r.as_dict()["env_kwargs"] == saved["env_kwargs"]
         assert json.dumps(r.env_kwargs(), sort_keys=True) == json.dumps(saved["env_kwargs"], sort_keys=True)
-        assert rl._episode_steps(r.env_id) == r.env_config.steps_per_episode == {1.0: 1000, 5.0: 200}[r.env_config.control_interval_s]
+        steps = {1.0: 1000, 5.0: 200}[r.env_config.control_interval_s]
+        assert rl._episode_steps(r.env_id) == r.env_config.steps_per_episode == steps
     for env_id, config in zoo.AGENT_ENVS.items():
         assert gym.spec(env_id).kwargs == config.as_kwargs()
         assert gym.make(env_id).unwrapped.config == config

@@ -31,6 +31,9 @@ def test_the_digest_changes_with_any_source_and_other_functions_keep_numbas_loca
         return x
 
     assert _numba_cache.SourcesStampedLocator.from_function(elsewhere, __file__) is None
-    assert caching.CacheImpl._locator_classes[0] is _numba_cache.SourcesStampedLocator
+    classes = caching.CacheImpl._locator_classes
+    # ahead of numba's own locators (another module's stamped locator, scenario_lanes', may sit before it)
+    ours = classes.index(_numba_cache.SourcesStampedLocator)
+    assert all(classes.index(c) > ours for c in classes if c.__module__.startswith("numba."))
     assert caching.CacheImpl._locator_classes.count(_numba_cache.SourcesStampedLocator) == 1
     assert numba.njit(cache=True)(elsewhere)(3) == 3  # numba's locators still serve everything else
