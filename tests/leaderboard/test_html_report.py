@@ -211,24 +211,41 @@ def _assert_sorted(keys: list[str], descending: bool, what: str) -> None:
     assert present == expected, f"{what}: not sorted {'descending' if descending else 'ascending'}: {keys}"
 
 
+_CLICK_EVERY_HEADER = """
+// every header of every sortable table, clicked twice (ascending, then descending) in the page itself:
+// one WebDriver round trip per page instead of three per click (the page's own click handler runs)
+return Array.prototype.map.call(document.querySelectorAll('table.sortable'), function (table) {
+  return Array.prototype.map.call(table.tHead.rows[0].cells, function (header, index) {
+    return [false, true].map(function () {
+      header.querySelector('button').click();
+      return [header.getAttribute('aria-sort'), header.textContent,
+              Array.prototype.map.call(table.tBodies[0].rows, function (row) {
+                return row.cells[index].getAttribute('data-sort');
+              })];
+    });
+  }).concat([[table.id]]);
+});
+"""
+
+
 def _check_tables_sort(driver) -> int:
     from selenium.webdriver.common.by import By
 
-    clicks = 0
-    for table in driver.find_elements(By.CSS_SELECTOR, "table.sortable"):
-        table_id = table.get_attribute("id")
-        headers = table.find_elements(By.CSS_SELECTOR, "thead th")
-        for index, header in enumerate(headers):
-            for descending in (False, True):
-                button = header.find_element(By.TAG_NAME, "button")
-                # a wide table scrolls in its own box: bring the header into view, as a reader would
-                driver.execute_script("arguments[0].scrollIntoView({block: 'center', inline: 'center'});", button)
-                button.click()
-                clicks += 1
-                state, keys = driver.execute_script(_COLUMN_KEYS, table_id, index)
-                what = f"{table_id}, column {index} ({header.text})"
+    # one click by WebDriver itself, as a reader would (the button is clickable in the page): the first
+    # table's second column, which the script then leaves for its first column, as a reader would
+    second = driver.find_elements(By.CSS_SELECTOR, "table.sortable thead th button")[1]
+    driver.execute_script("arguments[0].scrollIntoView({block: 'center', inline: 'center'});", second)
+    second.click()
+    assert second.find_element(By.XPATH, "..").get_attribute("aria-sort") == "ascending"
+    clicks = 1
+    for table in driver.execute_script(_CLICK_EVERY_HEADER):
+        table_id = table[-1][0]
+        for index, column in enumerate(table[:-1]):
+            for descending, (state, header, keys) in zip((False, True), column, strict=True):
+                what = f"{table_id}, column {index} ({header.strip()})"
                 assert state == ("descending" if descending else "ascending"), what
                 _assert_sorted(keys, descending, what)
+                clicks += 1
     return clicks
 
 
