@@ -19,6 +19,7 @@ from thermal_env import physical_floor
 
 from . import stats
 from .kinds.baseline import BaselineKind
+from .kinds.clone import CloneKind
 from .kinds.optimizer import OptimizerKind
 from .kinds.rl import RLKind
 from .plots import display_name
@@ -178,7 +179,7 @@ def _rl(nominal: pd.DataFrame) -> list[str] | None:
     worse = int((rl["p_vs_ref_holm"] < 0.05).sum())
     heater_text = (f"; the best heater agent ({display_name(heater.iloc[0]['controller'])}) is at "
                    f"{heater.iloc[0]['itae_floor_ratio']:.2f}x the ITAE floor" if len(heater) else "")
-    clones = nominal[(nominal["kind"] == "clone") & nominal["controller"].str.contains("heater")]
+    clones = nominal[(nominal["kind"] == CloneKind.name) & nominal["controller"].str.contains("heater")]
     if len(heater) and len(clones):  # the bound: the agents' own network and observation, imitating the MPC
         heater_text += (f", where PPO's policy network on the same observation, imitating the MPC by DAgger, reaches "
                         f"{clones.iloc[0]['itae_floor_ratio']:.2f}x: the gap is the training's, not the policy class's")

@@ -36,7 +36,7 @@ from .html_report import (
     values,
     verdict,
 )
-from .kinds import gain_set_kinds
+from .kinds import LEARNED_KINDS, gain_set_kinds
 from .kinds.baseline import BaselineKind
 from .kinds.optimizer import OptimizerKind
 from .kinds.rl import RLKind
@@ -253,11 +253,11 @@ def _agent_budget(label: str) -> tuple[str, int]:
 
 def _rl(results: Results, tables: dict[str, pd.DataFrame], colours: dict[str, str]) -> str:
     """Each agent and budget: its cost in every mode, the comparison with the reference, the robust test mean."""
-    rows_of = {mode: t[t["kind"].isin((RLKind.name, "clone"))].set_index("controller") for mode, t in tables.items()}
+    rows_of = {mode: t[t["kind"].isin(LEARNED_KINDS)].set_index("controller") for mode, t in tables.items()}
     labels = sorted(rows_of.get("nominal", pd.DataFrame()).index, key=_agent_budget)
     if not labels:
         return ""
-    scored = results.runs[results.runs["kind"].isin((RLKind.name, "clone")) & (results.runs["mode"] == "nominal")
+    scored = results.runs[results.runs["kind"].isin(LEARNED_KINDS) & (results.runs["mode"] == "nominal")
                           & (results.runs["track"] == "main") & (results.runs["status"] == "ok")]
     headers = ["agent", "episodes", "n", *[f"{m} cost" for m in rows_of], "nominal diff. vs LMPSO [95 % CI]",
                "p (Holm)", "verdict", "robust test mean"]

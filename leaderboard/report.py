@@ -19,6 +19,7 @@ from . import submissions as submissions_module
 from .archive import write_archive
 from .claims import evaluate_claims
 from .kinds.baseline import BaselineKind
+from .kinds.clone import CloneKind
 from .kinds.optimizer import OptimizerKind
 from .kinds.rl import RLKind
 from .plan import SENSITIVITY_BETAS, beta_label
@@ -63,7 +64,7 @@ def write_report(records: list[RunRecord], out: Path, config: dict, submissions:
     known.to_csv(out / "best_known.csv", index=False)
     best = known.set_index("objective")["best_known_cost"].to_dict() if len(known) else {}
     runs = every_run[every_run["track"].isin(("main", "beta", "elite"))]
-    paired = pd.concat([comparisons(runs), comparisons(runs, kind=RLKind.name), comparisons(runs, kind="clone")],
+    paired = pd.concat([comparisons(runs), comparisons(runs, kind=RLKind.name), comparisons(runs, kind=CloneKind.name)],
                        ignore_index=True)
     tables = {mode: mode_table(runs, mode, paired=paired, best_known_cost=best.get(mode, np.nan)) for mode in MODES}
     pd.concat(tables.values()).to_csv(out / "leaderboard.csv", index=False)

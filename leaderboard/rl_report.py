@@ -21,7 +21,9 @@ import pandas as pd
 from thermal_env import MODES, physical_floor
 
 from . import plots, robust_report
+from .kinds import LEARNED_KINDS
 from .kinds.baseline import BaselineKind
+from .kinds.clone import CloneKind
 from .kinds.rl import RLKind
 from .tables import (
     comparison_headers,
@@ -44,7 +46,7 @@ __all__ = ["rl_section", "rl_robust_comparisons", "rl_curves", "rl_figures", "tr
 
 def _rl(every_run: pd.DataFrame) -> pd.DataFrame:
     runs = main_experiment(every_run)
-    return runs[runs["kind"].isin((RLKind.name, "clone")) & (runs["status"] == "ok")]  # the cloned bounds beside the agents
+    return runs[runs["kind"].isin(LEARNED_KINDS) & (runs["status"] == "ok")]  # the cloned bounds beside the agents
 
 
 def _agent_and_budget(label: str) -> tuple[str, int]:
@@ -66,7 +68,7 @@ def rl_robust_comparisons(every_run: pd.DataFrame, reference: str = "lmpso") -> 
     ref = scored[(scored["track"] == "robust") & (scored["controller"] == reference)].set_index("seed")["robust_test_mean"]
     rows = [{"controller": controller,
              **robust_report.test_mean_cells(group.set_index("seed")["robust_test_mean"], ref, paired=False)}
-            for controller, group in scored[scored["kind"].isin((RLKind.name, "clone"))].groupby("controller")]
+            for controller, group in scored[scored["kind"].isin(LEARNED_KINDS)].groupby("controller")]
     return robust_report.add_holm(pd.DataFrame(rows))
 
 
@@ -111,7 +113,7 @@ def rl_section(results: Results, paired: pd.DataFrame, reference: str = "lmpso")
     clones = ("", "Rows `clone_*` are the cloned bounds (`baselines/clone.py`, docs/baselines.md \"Cloned bounds\"): the "
               "agents' network on the agents' observation, trained by DAgger to imitate the MPC (heater) or the "
               "best-known tuned fuzzy PID (gains); their episodes are the expert-labelled DAgger episodes, n their "
-              "seeds.") if (rl["kind"] == "clone").any() else ()
+              "seeds.") if (rl["kind"] == CloneKind.name).any() else ()
     md = ["## RL agents", "", _protocol_text(ref, rl), *clones, "", markdown_table(headers, rows), "",
           comparison_note(tests, reference) + _mpc_note(rl, mpc), ""]
     md += _training_lines(results) + _robust_lines(every_run, reference)

@@ -27,9 +27,13 @@ from .rl import RLKind
 from .submitted import SubmittedKind
 
 __all__ = ["RunKind", "RunContext", "get", "available", "ENTRY_POINT_GROUP", "OBJECTIVES", "objective_function",
-           "objective_scenarios", "PROJECT_PACKAGES", "RESPONSE_MODES", "gain_set_kinds"]
+           "objective_scenarios", "PROJECT_PACKAGES", "RESPONSE_MODES", "gain_set_kinds", "LEARNED_KINDS"]
 
 ENTRY_POINT_GROUP = "thermal_fopdt_bench.run_kinds"
+
+#: The kinds whose controllers are learned policies, shown together in the RL section: the agents
+#: and their DAgger clones (the bound on the agents' policy class).
+LEARNED_KINDS: tuple[str, ...] = (RLKind.name, CloneKind.name)
 
 _BUILTIN: dict[str, RunKind] = {kind.name: kind for kind in (OptimizerKind(), BaselineKind(), ReferenceKind(), RLKind(),
                                                    SubmittedKind(), CloneKind())}
